@@ -1,0 +1,1 @@
+//! Periodic bonded-disk DEM cell.

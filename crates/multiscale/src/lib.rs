@@ -1,0 +1,1 @@
+//! DEM cells as the FEM batch material (issue 5).
