@@ -1,0 +1,99 @@
+//! Errors of reading input files (packings, material tables).
+//!
+//! Every message names the file and, where there is one, the 1-based line,
+//! followed by the reason in plain words.
+
+use std::fmt;
+
+/// A problem with an input file.
+///
+/// `Display` and `std::error::Error` are implemented by hand rather than with
+/// `thiserror`: `thiserror` treats any field called `source` as the error's
+/// cause, and here `source` is the file's name.
+#[derive(Debug)]
+pub enum InputError {
+    /// A problem on a given line of a text file: `{source}:{line}: {reason}`.
+    Line {
+        /// The file's name (or another label for the text).
+        source: String,
+        /// 1-based line number.
+        line: usize,
+        /// What is wrong, in plain words.
+        reason: String,
+    },
+    /// A bad key in a TOML table: `{source}: line {line}: key `{key}`: {reason}`.
+    Key {
+        /// The file's name (or another label for the text).
+        source: String,
+        /// The key, with its table, e.g. `material.density`.
+        key: String,
+        /// 1-based line number of the key (or of its table when the key is not
+        /// written out).
+        line: usize,
+        /// What is wrong, in plain words.
+        reason: String,
+    },
+    /// Anything else about a file: `{source}: {reason}`.
+    File {
+        /// The file's name (or another label for the text).
+        source: String,
+        /// What is wrong, in plain words.
+        reason: String,
+    },
+    /// The file could not be read: `{source_name}: {err}`.
+    Io {
+        /// The file's name.
+        source_name: String,
+        /// The operating system's error.
+        err: std::io::Error,
+    },
+}
+
+impl InputError {
+    /// The file's name (or other label) the error is about.
+    pub fn source_name(&self) -> &str {
+        match self {
+            InputError::Line { source, .. }
+            | InputError::Key { source, .. }
+            | InputError::File { source, .. } => source,
+            InputError::Io { source_name, .. } => source_name,
+        }
+    }
+
+    /// The 1-based line the error is about, where there is one.
+    pub fn line(&self) -> Option<usize> {
+        match self {
+            InputError::Line { line, .. } | InputError::Key { line, .. } => Some(*line),
+            _ => None,
+        }
+    }
+}
+
+impl fmt::Display for InputError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            InputError::Line {
+                source,
+                line,
+                reason,
+            } => write!(f, "{source}:{line}: {reason}"),
+            InputError::Key {
+                source,
+                key,
+                line,
+                reason,
+            } => write!(f, "{source}: line {line}: key `{key}`: {reason}"),
+            InputError::File { source, reason } => write!(f, "{source}: {reason}"),
+            InputError::Io { source_name, err } => write!(f, "{source_name}: {err}"),
+        }
+    }
+}
+
+impl std::error::Error for InputError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            InputError::Io { err, .. } => Some(err),
+            _ => None,
+        }
+    }
+}

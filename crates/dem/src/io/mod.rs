@@ -1,0 +1,7 @@
+//! Input and output of packings in exchange formats.
+//!
+//! - [`xyr`]: the packing text format v1 (`.xyr`, SPEC §6).
+
+pub mod xyr;
+
+pub use xyr::{PairLine, XyrPacking, parse_xyr, read_xyr, write_xyr, write_xyr_file};
