@@ -1,1 +1,26 @@
-//! Periodic bonded-disk DEM cell.
+//! The periodic cell of bonded disks (the RVE of fe2dem): particles, contacts
+//! with shear history and bonds, the bonded linear law, central-difference
+//! integration with local damping, homogenisation, and packing files.
+//!
+//! Knows nothing about the FEM. Sign conventions: stresses returned by
+//! [`homogenize`] are compression positive (geomechanics), as in every
+//! input and output of fe2dem; the tangent is given for tension-positive
+//! stress (mechanics), as the FEM uses it.
+
+pub mod cell;
+pub mod contacts;
+pub mod error;
+pub mod homogenize;
+pub mod io;
+pub mod laws;
+pub mod material;
+pub mod neighbor;
+pub mod packing;
+pub mod particles;
+pub mod rve;
+
+pub use cell::PeriodicCell;
+pub use contacts::{BondBreaks, PairState, Pairs};
+pub use material::{DemSettings, Material, MaterialFile};
+pub use particles::Particles;
+pub use rve::{Rve, Stepper};

@@ -1,0 +1,188 @@
+//! Converting between a cell and its files: the `.xyr` exchange text
+//! (SPEC §6, via [`crate::io::xyr`]) and the native, versioned,
+//! self-contained `.pack` file (the whole [`Rve`] state, postcard-encoded and
+//! zstd-compressed behind a magic and version header).
+
+use crate::cell::PeriodicCell;
+use crate::contacts::{PairState, canonical};
+use crate::error::InputError;
+use crate::io::xyr::{PairLine, XyrPacking};
+use crate::material::{DemSettings, Material};
+use crate::particles::Particles;
+use crate::rve::Rve;
+use nalgebra::Matrix2;
+use std::path::Path;
+
+/// First bytes of a `.pack` file.
+pub const PACK_MAGIC: &[u8; 8] = b"FE2DEMPK";
+/// Current `.pack` format version.
+pub const PACK_VERSION: u32 = 1;
+
+/// Build a cell from an imported packing. Contacts are detected from
+/// overlaps (normal forces from δ); `bond` lines make bonded contacts (also
+/// in tension) with strengths from `material`; shear forces come from the
+/// `bond`/`contact` lines, else zero. With `cement`, every overlapping pair
+/// is bonded instead of the `bond` lines.
+pub fn rve_from_xyr(
+    xyr: &XyrPacking,
+    material: Material,
+    dem: DemSettings,
+    cement: bool,
+    source: &str,
+) -> Result<Rve, InputError> {
+    let err = |reason: String| InputError::File {
+        source: source.to_string(),
+        reason,
+    };
+    if (material.thickness - xyr.thickness).abs() > 1e-12 * xyr.thickness {
+        return Err(err(format!(
+            "the packing's thickness {} m differs from the material's thickness {} m",
+            xyr.thickness, material.thickness
+        )));
+    }
+    let c = xyr.cell;
+    let cell = PeriodicCell::new(Matrix2::new(c[0], c[1], c[2], c[3]));
+    let pos = xyr.disks.iter().map(|d| [d[0], d[1]]).collect();
+    let radius = xyr.disks.iter().map(|d| d[2]).collect();
+    let parts = Particles::new(pos, radius, material.density, material.thickness);
+    let mut rve = Rve::new(cell, parts, material, dem);
+    rve.detect_contacts();
+    if cement {
+        rve.cement();
+        return Ok(rve);
+    }
+    let apply = |line: &PairLine, bonded: bool, rve: &mut Rve| -> Result<(), InputError> {
+        let (i, j, k) = canonical(line.i as u32, line.j as u32, line.k);
+        // The shear force is given on the file's j; in canonical orientation it is on j too
+        // unless the pair was swapped (then the force on the new j is its opposite).
+        let sign = if (i as usize, j as usize) == (line.i, line.j) {
+            1.0
+        } else {
+            -1.0
+        };
+        let p = match rve.pairs.find(i, j, k) {
+            Some(p) => p,
+            None => rve.insert_pair(i, j, k),
+        };
+        let (l, delta) = rve.geometry(p);
+        if !bonded && delta <= 0.0 {
+            return Err(err(format!(
+                "contact {} {} {} {}: the disks do not overlap (gap {:.3e} m); an unbonded contact needs overlap",
+                line.i, line.j, line.k[0], line.k[1], -delta
+            )));
+        }
+        let d = (l[0] * l[0] + l[1] * l[1]).sqrt();
+        let t = [-l[1] / d, l[0] / d];
+        if bonded {
+            rve.bond_pair(p);
+        } else {
+            rve.pairs.state[p] = PairState::Frictional;
+        }
+        rve.pairs.fs[p] = sign * (line.fs[0] * t[0] + line.fs[1] * t[1]);
+        rve.pairs.fn_[p] = rve.pairs.kn[p] * delta;
+        Ok(())
+    };
+    for b in &xyr.bonds {
+        apply(b, true, &mut rve)?;
+    }
+    for c in &xyr.contacts {
+        apply(c, false, &mut rve)?;
+    }
+    rve.bonds_made = xyr.bonds.len() as u64;
+    Ok(rve)
+}
+
+/// The exchange text of a cell: positions, radii, cell, bonds and unbonded
+/// contacts with their shear forces (global frame, force on j).
+pub fn rve_to_xyr(rve: &Rve, comments: Vec<String>) -> XyrPacking {
+    let h = rve.cell.h;
+    let mut out = XyrPacking {
+        cell: [h[(0, 0)], h[(0, 1)], h[(1, 0)], h[(1, 1)]],
+        thickness: rve.material.thickness,
+        disks: (0..rve.len())
+            .map(|i| {
+                [
+                    rve.parts.pos[i][0],
+                    rve.parts.pos[i][1],
+                    rve.parts.radius[i],
+                ]
+            })
+            .collect(),
+        bonds: Vec::new(),
+        contacts: Vec::new(),
+        comments,
+    };
+    for p in rve.pairs.active() {
+        let (l, _) = rve.geometry(p);
+        let d = (l[0] * l[0] + l[1] * l[1]).sqrt();
+        let t = [-l[1] / d, l[0] / d];
+        let fs = rve.pairs.fs[p];
+        let line = PairLine {
+            i: rve.pairs.i[p] as usize,
+            j: rve.pairs.j[p] as usize,
+            k: rve.pairs.k[p],
+            fs: [fs * t[0], fs * t[1]],
+        };
+        match rve.pairs.state[p] {
+            PairState::Bonded => out.bonds.push(line),
+            PairState::Frictional => out.contacts.push(line),
+            PairState::Open => {}
+        }
+    }
+    out
+}
+
+/// Encode a cell as `.pack` bytes: magic, version (u32 LE), zstd(postcard(Rve)).
+pub fn encode_pack(rve: &Rve) -> Vec<u8> {
+    let raw = postcard::to_allocvec(rve).expect("serialising plain data cannot fail");
+    let body = zstd::encode_all(&raw[..], 3).expect("compressing into memory cannot fail");
+    let mut out = Vec::with_capacity(12 + body.len());
+    out.extend_from_slice(PACK_MAGIC);
+    out.extend_from_slice(&PACK_VERSION.to_le_bytes());
+    out.extend_from_slice(&body);
+    out
+}
+
+/// Decode `.pack` bytes, checking magic, version and the state's consistency.
+pub fn decode_pack(bytes: &[u8], source: &str) -> Result<Rve, InputError> {
+    let err = |reason: String| InputError::File {
+        source: source.to_string(),
+        reason,
+    };
+    if bytes.len() < 12 || &bytes[..8] != PACK_MAGIC {
+        return Err(err("not an fe2dem .pack file (bad magic bytes)".into()));
+    }
+    let version = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]);
+    if version != PACK_VERSION {
+        return Err(err(format!(
+            "unsupported .pack version {version} (this build reads version {PACK_VERSION})"
+        )));
+    }
+    let raw =
+        zstd::decode_all(&bytes[12..]).map_err(|e| err(format!("corrupt compressed data: {e}")))?;
+    let rve: Rve =
+        postcard::from_bytes(&raw).map_err(|e| err(format!("corrupt packing data: {e}")))?;
+    rve.check_consistency().map_err(err)?;
+    Ok(rve)
+}
+
+/// Write a `.pack` file atomically (temporary file, then rename).
+pub fn save_pack(rve: &Rve, path: &Path) -> Result<(), InputError> {
+    let bytes = encode_pack(rve);
+    let tmp = path.with_extension("pack.tmp");
+    let io = |e| InputError::Io {
+        source_name: path.display().to_string(),
+        err: e,
+    };
+    std::fs::write(&tmp, bytes).map_err(io)?;
+    std::fs::rename(&tmp, path).map_err(io)
+}
+
+/// Read a `.pack` file.
+pub fn load_pack(path: &Path) -> Result<Rve, InputError> {
+    let bytes = std::fs::read(path).map_err(|e| InputError::Io {
+        source_name: path.display().to_string(),
+        err: e,
+    })?;
+    decode_pack(&bytes, &path.display().to_string())
+}

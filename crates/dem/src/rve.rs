@@ -1,0 +1,606 @@
+//! One periodic cell of bonded disks (the RVE): its whole state as plain
+//! data, and the stepper that advances it.
+//!
+//! State lives in [`Rve`] (serialisable, cheap to snapshot and restore);
+//! scratch (force accumulators, timers) lives in [`Stepper`]. One DEM step:
+//!
+//! 1. broad phase: rebuild the Verlet list when the skin may be exhausted;
+//! 2. forces: for every listed pair, geometry from x_n and H_n, relative
+//!    velocity from v_{n−½} (affine part L·l included), the contact law;
+//! 3. integration: local non-viscous damping on the fluctuating motion,
+//!    v̆ ← v̆ + a dt, x ← x + (L x + v̆) dt, θ ← θ + (ω̆ + ω_L) dt;
+//! 4. the cell: H ← (I + L dt) H.
+
+use crate::cell::PeriodicCell;
+use crate::contacts::{BondBreaks, PairState, Pairs};
+use crate::laws::{BondedLinear, ContactLaw, Event, Kinematics, PairForce};
+use crate::material::{DemSettings, Material};
+use crate::neighbor::{StiffnessParams, Verlet};
+use crate::particles::Particles;
+use nalgebra::Matrix2;
+use serde::{Deserialize, Serialize};
+use std::time::{Duration, Instant};
+
+/// The complete state of one cell.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Rve {
+    /// Cell geometry and imposed velocity gradient.
+    pub cell: PeriodicCell,
+    /// The disks.
+    pub parts: Particles,
+    /// Candidate pairs with their contact state.
+    pub pairs: Pairs,
+    /// Neighbour-list bookkeeping.
+    pub verlet: Verlet,
+    /// Contact-law parameters.
+    pub material: Material,
+    /// Integration settings.
+    pub dem: DemSettings,
+    /// Time step in use (s).
+    pub dt: f64,
+    /// DEM steps taken since the cell was made.
+    pub steps: u64,
+    /// Bonds broken since cementation, by mode.
+    pub breaks: BondBreaks,
+    /// `breaks` at the last [`Rve::mark_increment`] (the start of the current increment).
+    pub breaks_mark: BondBreaks,
+    /// Bonds made at the last cementation.
+    pub bonds_made: u64,
+}
+
+/// Default Verlet skin as a fraction of the smallest radius.
+pub const SKIN_FRACTION: f64 = 0.25;
+
+impl Rve {
+    /// A cell of disks at rest with no contacts yet. Contacts are detected at
+    /// the first step (or call [`Rve::detect_contacts`]).
+    pub fn new(cell: PeriodicCell, parts: Particles, material: Material, dem: DemSettings) -> Self {
+        let rmin = parts.radius.iter().cloned().fold(f64::INFINITY, f64::min);
+        let mut rve = Rve {
+            cell,
+            parts,
+            pairs: Pairs::default(),
+            verlet: Verlet::new(SKIN_FRACTION * rmin),
+            material,
+            dem,
+            dt: 0.0,
+            steps: 0,
+            breaks: BondBreaks::default(),
+            breaks_mark: BondBreaks::default(),
+            bonds_made: 0,
+        };
+        rve.parts.set_density(material.density, material.thickness);
+        rve.dt = rve.auto_dt();
+        rve
+    }
+
+    /// The time step: `dem.dt` if positive, else dt_safety · min √(m/k_n) with
+    /// k_n the largest stiffness a disk can see (E_c · 2 r_i r_max/(r_i + r_max)).
+    pub fn auto_dt(&self) -> f64 {
+        if self.dem.dt > 0.0 {
+            return self.dem.dt;
+        }
+        let rmax = self.parts.radius.iter().cloned().fold(0.0, f64::max);
+        let mut best = f64::INFINITY;
+        for i in 0..self.parts.len() {
+            let r = self.parts.radius[i];
+            let kn = self.material.contact_modulus * 2.0 * r * rmax / (r + rmax);
+            best = best.min((self.parts.mass[i] / kn).sqrt());
+        }
+        self.dem.dt_safety * best
+    }
+
+    /// Update material / DEM settings (recomputes masses, stiffnesses of
+    /// listed pairs and dt). Bond strengths already assigned are kept.
+    pub fn set_material(&mut self, material: Material, dem: DemSettings) {
+        self.material = material;
+        self.dem = dem;
+        self.parts.set_density(material.density, material.thickness);
+        for p in 0..self.pairs.len() {
+            let (ri, rj) = (
+                self.parts.radius[self.pairs.i[p] as usize],
+                self.parts.radius[self.pairs.j[p] as usize],
+            );
+            let kn = material.contact_modulus * 2.0 * ri * rj / (ri + rj);
+            self.pairs.kn[p] = kn;
+            self.pairs.kt[p] = material.stiffness_ratio * kn;
+        }
+        self.dt = self.auto_dt();
+    }
+
+    fn stiffness(&self) -> StiffnessParams {
+        StiffnessParams {
+            contact_modulus: self.material.contact_modulus,
+            stiffness_ratio: self.material.stiffness_ratio,
+        }
+    }
+
+    /// Rebuild the pair list now and turn every overlapping open pair into a
+    /// frictional contact with zero shear force (used on import and before
+    /// cementation).
+    pub fn detect_contacts(&mut self) {
+        let stiff = self.stiffness();
+        self.verlet
+            .build(&self.cell, &mut self.parts, &mut self.pairs, stiff);
+        for p in 0..self.pairs.len() {
+            if self.pairs.state[p] == PairState::Open && self.geometry(p).1 > 0.0 {
+                self.pairs.state[p] = PairState::Frictional;
+                self.pairs.fs[p] = 0.0;
+                self.pairs.fn_[p] = self.pairs.kn[p] * self.geometry(p).1;
+            }
+        }
+    }
+
+    /// Bond every contact present now (a_n = C_n min(r)², a_t = C_t min(r)²)
+    /// and restart the break counters. Returns the number of bonds made.
+    pub fn cement(&mut self) -> u64 {
+        self.detect_contacts();
+        let mut made = 0;
+        for p in 0..self.pairs.len() {
+            if self.pairs.state[p] != PairState::Open {
+                self.bond_pair(p);
+                made += 1;
+            }
+        }
+        self.breaks = BondBreaks::default();
+        self.breaks_mark = BondBreaks::default();
+        self.bonds_made = made;
+        made
+    }
+
+    /// Make pair `p` bonded with strengths from the current material.
+    pub fn bond_pair(&mut self, p: usize) {
+        let rmin = self.parts.radius[self.pairs.i[p] as usize]
+            .min(self.parts.radius[self.pairs.j[p] as usize]);
+        self.pairs.state[p] = PairState::Bonded;
+        self.pairs.an[p] = self.material.normal_cohesion * rmin * rmin;
+        self.pairs.at[p] = self.material.shear_cohesion * rmin * rmin;
+    }
+
+    /// Scale the strengths of every bond to new cohesions (C_n, C_t) (Pa);
+    /// used for heterogeneity.
+    pub fn set_cohesion(&mut self, normal: f64, shear: f64) {
+        self.material.normal_cohesion = normal;
+        self.material.shear_cohesion = shear;
+        for p in 0..self.pairs.len() {
+            if self.pairs.state[p] == PairState::Bonded {
+                self.bond_pair(p);
+            }
+        }
+    }
+
+    /// Branch vector l = x_j + H k − x_i and overlap δ = r_i + r_j − |l| of pair `p`.
+    pub fn geometry(&self, p: usize) -> ([f64; 2], f64) {
+        let (i, j) = (self.pairs.i[p] as usize, self.pairs.j[p] as usize);
+        let sh = self.cell.shift(self.pairs.k[p]);
+        let l = [
+            self.parts.pos[j][0] + sh[0] - self.parts.pos[i][0],
+            self.parts.pos[j][1] + sh[1] - self.parts.pos[i][1],
+        ];
+        let d = (l[0] * l[0] + l[1] * l[1]).sqrt();
+        (l, self.parts.radius[i] + self.parts.radius[j] - d)
+    }
+
+    /// Number of disks.
+    pub fn len(&self) -> usize {
+        self.parts.len()
+    }
+
+    /// Insert the open pair (i, j, k) (canonical, i < j) in key order; returns its index.
+    pub fn insert_pair(&mut self, i: u32, j: u32, k: [i32; 2]) -> usize {
+        let key = crate::contacts::pair_key(i, j, k);
+        let at = (0..self.pairs.len())
+            .position(|p| self.pairs.key(p) > key)
+            .unwrap_or(self.pairs.len());
+        let (ri, rj) = (self.parts.radius[i as usize], self.parts.radius[j as usize]);
+        let kn = self.material.contact_modulus * 2.0 * ri * rj / (ri + rj);
+        self.pairs
+            .insert_open(at, i, j, k, kn, self.material.stiffness_ratio * kn);
+        at
+    }
+
+    /// Check the invariants of a state read from a file: array lengths, indices,
+    /// finite values, positive radii and cell area. Returns the reason on failure.
+    pub fn check_consistency(&self) -> Result<(), String> {
+        let n = self.parts.len();
+        let p = &self.parts;
+        if [
+            p.vel.len(),
+            p.ang_vel.len(),
+            p.rot.len(),
+            p.radius.len(),
+            p.mass.len(),
+            p.inertia.len(),
+        ]
+        .iter()
+        .any(|&l| l != n)
+        {
+            return Err("particle arrays of different lengths".into());
+        }
+        let q = &self.pairs;
+        let np = q.len();
+        if [
+            q.j.len(),
+            q.k.len(),
+            q.kn.len(),
+            q.kt.len(),
+            q.state.len(),
+            q.fn_.len(),
+            q.fs.len(),
+            q.an.len(),
+            q.at.len(),
+        ]
+        .iter()
+        .any(|&l| l != np)
+        {
+            return Err("pair arrays of different lengths".into());
+        }
+        if q.i.iter().chain(&q.j).any(|&x| x as usize >= n) {
+            return Err("a pair refers to a disk that does not exist".into());
+        }
+        if p.radius.iter().any(|r| !(r.is_finite() && *r > 0.0)) {
+            return Err("a disk has a non-positive or non-finite radius".into());
+        }
+        if p.pos
+            .iter()
+            .flatten()
+            .chain(p.vel.iter().flatten())
+            .any(|v| !v.is_finite())
+        {
+            return Err("a disk has a non-finite position or velocity".into());
+        }
+        if !(self.cell.area() > 0.0) || self.cell.h.iter().any(|v| !v.is_finite()) {
+            return Err("the cell matrix is degenerate or non-finite".into());
+        }
+        if !(self.dt > 0.0 && self.dt.is_finite()) {
+            return Err(format!("the time step {} is not positive", self.dt));
+        }
+        Ok(())
+    }
+
+    /// True for a cell without disks.
+    pub fn is_empty(&self) -> bool {
+        self.parts.is_empty()
+    }
+
+    /// Copy `src` into `self`, reusing allocations (the cheap restore of the
+    /// coupled run: every cell is restored at every Newton iteration).
+    pub fn restore_from(&mut self, src: &Rve) {
+        let Rve {
+            cell,
+            parts,
+            pairs,
+            verlet,
+            material,
+            dem,
+            dt,
+            steps,
+            breaks,
+            breaks_mark,
+            bonds_made,
+        } = src;
+        self.cell = *cell;
+        self.parts.pos.clone_from(&parts.pos);
+        self.parts.vel.clone_from(&parts.vel);
+        self.parts.ang_vel.clone_from(&parts.ang_vel);
+        self.parts.rot.clone_from(&parts.rot);
+        self.parts.radius.clone_from(&parts.radius);
+        self.parts.mass.clone_from(&parts.mass);
+        self.parts.inertia.clone_from(&parts.inertia);
+        self.pairs.i.clone_from(&pairs.i);
+        self.pairs.j.clone_from(&pairs.j);
+        self.pairs.k.clone_from(&pairs.k);
+        self.pairs.kn.clone_from(&pairs.kn);
+        self.pairs.kt.clone_from(&pairs.kt);
+        self.pairs.state.clone_from(&pairs.state);
+        self.pairs.fn_.clone_from(&pairs.fn_);
+        self.pairs.fs.clone_from(&pairs.fs);
+        self.pairs.an.clone_from(&pairs.an);
+        self.pairs.at.clone_from(&pairs.at);
+        self.verlet.skin = verlet.skin;
+        self.verlet.pos_ref.clone_from(&verlet.pos_ref);
+        self.verlet.h_ref_inv = verlet.h_ref_inv;
+        self.verlet.max_cut = verlet.max_cut;
+        self.verlet.builds = verlet.builds;
+        self.material = *material;
+        self.dem = *dem;
+        self.dt = *dt;
+        self.steps = *steps;
+        self.breaks = *breaks;
+        self.breaks_mark = *breaks_mark;
+        self.bonds_made = *bonds_made;
+    }
+
+    /// Start a new increment for the per-increment break count.
+    pub fn mark_increment(&mut self) {
+        self.breaks_mark = self.breaks;
+    }
+
+    /// Bonds broken since the last [`Rve::mark_increment`].
+    pub fn breaks_in_increment(&self) -> BondBreaks {
+        self.breaks - self.breaks_mark
+    }
+
+    /// Number of DEM steps the increment ∇Δu is applied over:
+    /// n = max(⌊steps_per_strain · max|∇Δu_ij|⌋, 2).
+    pub fn increment_steps(&self, grad_du: &Matrix2<f64>) -> u64 {
+        let m = grad_du.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        ((self.dem.steps_per_strain * m).floor() as u64).max(2)
+    }
+
+    /// Move every disk and the cell affinely by ∇Δu (x ← (I + ∇Δu) x,
+    /// H ← (I + ∇Δu) H) with no dynamics; contact forces are then refreshed
+    /// by one force pass with the matching relative displacements. Used to
+    /// verify the tangent by finite differences.
+    pub fn affine_move(&mut self, grad_du: &Matrix2<f64>, stepper: &mut Stepper) {
+        let f = Matrix2::identity() + grad_du;
+        let dt = self.dt;
+        for x in &mut self.parts.pos {
+            let (a, b) = (x[0], x[1]);
+            x[0] = f[(0, 0)] * a + f[(0, 1)] * b;
+            x[1] = f[(1, 0)] * a + f[(1, 1)] * b;
+        }
+        self.cell.h = f * self.cell.h;
+        let saved_l = self.cell.vel_grad;
+        let n = self.parts.len();
+        let saved_v = std::mem::replace(&mut self.parts.vel, vec![[0.0; 2]; n]);
+        let saved_w = std::mem::replace(&mut self.parts.ang_vel, vec![0.0; n]);
+        // The displacement over the move is ∇Δu·l: as a velocity over one dt.
+        self.cell.vel_grad = grad_du / dt;
+        stepper.forces(self);
+        self.cell.vel_grad = saved_l;
+        self.parts.vel = saved_v;
+        self.parts.ang_vel = saved_w;
+    }
+}
+
+/// Per-stage wall time of the steps taken with timing on.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct StageTimes {
+    /// Neighbour-list checks and rebuilds.
+    pub detection: Duration,
+    /// Contact forces.
+    pub forces: Duration,
+    /// Integration of the disks and the cell.
+    pub integration: Duration,
+    /// Steps timed.
+    pub steps: u64,
+}
+
+/// Scratch for stepping cells: force and torque accumulators and timers.
+/// Holds no state of any cell; one per thread.
+#[derive(Debug, Default)]
+pub struct Stepper {
+    force: Vec<[f64; 2]>,
+    torque: Vec<f64>,
+    /// Collect per-stage timings (off by default).
+    pub timing: bool,
+    /// Accumulated stage timings.
+    pub times: StageTimes,
+}
+
+impl Stepper {
+    /// A stepper with empty scratch.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// One DEM step of `rve`.
+    pub fn step(&mut self, rve: &mut Rve) {
+        let t0 = self.timing.then(Instant::now);
+        if rve.verlet.needs_rebuild(&rve.cell, &rve.parts.pos) {
+            let stiff = rve.stiffness();
+            rve.verlet
+                .build(&rve.cell, &mut rve.parts, &mut rve.pairs, stiff);
+        }
+        let t1 = self.timing.then(Instant::now);
+        self.forces(rve);
+        let t2 = self.timing.then(Instant::now);
+        self.integrate(rve);
+        rve.steps += 1;
+        if let (Some(t0), Some(t1), Some(t2)) = (t0, t1, t2) {
+            let t3 = Instant::now();
+            self.times.detection += t1 - t0;
+            self.times.forces += t2 - t1;
+            self.times.integration += t3 - t2;
+            self.times.steps += 1;
+        }
+    }
+
+    /// `n` steps of `rve`.
+    pub fn run(&mut self, rve: &mut Rve, n: u64) {
+        for _ in 0..n {
+            self.step(rve);
+        }
+    }
+
+    /// Apply the deformation increment ∇Δu (w.r.t. the current configuration,
+    /// rotation included) over n = max(⌊steps_per_strain·max|∇Δu_ij|⌋, 2)
+    /// steps with L = ∇Δu/(n dt) held constant; L is zero again afterwards.
+    /// Returns n.
+    pub fn apply_increment(&mut self, rve: &mut Rve, grad_du: &Matrix2<f64>) -> u64 {
+        let n = rve.increment_steps(grad_du);
+        rve.cell.vel_grad = grad_du / (n as f64 * rve.dt);
+        self.run(rve, n);
+        rve.cell.vel_grad = Matrix2::zeros();
+        n
+    }
+
+    /// The force pass: updates every listed pair's contact (creating,
+    /// updating, breaking, removing) and accumulates forces and torques.
+    pub fn forces(&mut self, rve: &mut Rve) {
+        let law = BondedLinear {
+            tan_phi: rve.material.tan_phi(),
+        };
+        self.forces_with(rve, &law);
+    }
+
+    fn forces_with<L: ContactLaw>(&mut self, rve: &mut Rve, law: &L) {
+        let n = rve.parts.len();
+        self.force.clear();
+        self.force.resize(n, [0.0; 2]);
+        self.torque.clear();
+        self.torque.resize(n, 0.0);
+        let h = rve.cell.h;
+        let lg = rve.cell.vel_grad;
+        let spin = rve.cell.spin();
+        let dt = rve.dt;
+        let (h00, h01, h10, h11) = (h[(0, 0)], h[(0, 1)], h[(1, 0)], h[(1, 1)]);
+        let (l00, l01, l10, l11) = (lg[(0, 0)], lg[(0, 1)], lg[(1, 0)], lg[(1, 1)]);
+        let parts = &rve.parts;
+        let pairs = &mut rve.pairs;
+        let force = &mut self.force[..];
+        let torque = &mut self.torque[..];
+        let mut breaks = rve.breaks;
+        let np = pairs.len();
+        let (pi, pj, pk) = (&pairs.i[..np], &pairs.j[..np], &pairs.k[..np]);
+        let (kn, kt, an, at) = (
+            &pairs.kn[..np],
+            &pairs.kt[..np],
+            &pairs.an[..np],
+            &pairs.at[..np],
+        );
+        let (state, fnv, fsv) = (
+            &mut pairs.state[..np],
+            &mut pairs.fn_[..np],
+            &mut pairs.fs[..np],
+        );
+        let (pos, vel, w, rad) = (
+            &parts.pos[..n],
+            &parts.vel[..n],
+            &parts.ang_vel[..n],
+            &parts.radius[..n],
+        );
+        for p in 0..np {
+            let i = pi[p] as usize;
+            let j = pj[p] as usize;
+            let k = pk[p];
+            let (kx, ky) = (k[0] as f64, k[1] as f64);
+            let lx = pos[j][0] + h00 * kx + h01 * ky - pos[i][0];
+            let ly = pos[j][1] + h10 * kx + h11 * ky - pos[i][1];
+            let d2 = lx * lx + ly * ly;
+            let rs = rad[i] + rad[j];
+            let st = &mut state[p];
+            if *st == PairState::Open {
+                if d2 >= rs * rs {
+                    continue;
+                }
+                // A new contact: frictional, no shear history.
+                *st = PairState::Frictional;
+                fsv[p] = 0.0;
+            }
+            let d = d2.sqrt();
+            let inv = 1.0 / d;
+            let (nx, ny) = (lx * inv, ly * inv);
+            let delta = rs - d;
+            // Contact-point arms r − δ/2: a rigid motion loads no contact.
+            let ai = rad[i] - 0.5 * delta;
+            let aj = rad[j] - 0.5 * delta;
+            // Relative velocity of j's contact point w.r.t. i's, tangential part.
+            let vx = l00 * lx + l01 * ly + vel[j][0] - vel[i][0];
+            let vy = l10 * lx + l11 * ly + vel[j][1] - vel[i][1];
+            let vt = -ny * vx + nx * vy - aj * (w[j] + spin) - ai * (w[i] + spin);
+            let kin = Kinematics {
+                delta,
+                dut: vt * dt,
+            };
+            let (f_n, ev) = law.update(
+                kin,
+                PairForce {
+                    kn: kn[p],
+                    kt: kt[p],
+                    an: an[p],
+                    at: at[p],
+                    state: st,
+                    fs: &mut fsv[p],
+                },
+            );
+            match ev {
+                Event::None => {}
+                Event::BrokeTension => breaks.tension += 1,
+                Event::BrokeShear => breaks.shear += 1,
+            }
+            fnv[p] = f_n;
+            if *st == PairState::Open {
+                fnv[p] = 0.0;
+                continue;
+            }
+            let f_s = fsv[p];
+            // Force on j: F_n n + F_s t with t = (−n_y, n_x).
+            let fx = f_n * nx - f_s * ny;
+            let fy = f_n * ny + f_s * nx;
+            force[j][0] += fx;
+            force[j][1] += fy;
+            force[i][0] -= fx;
+            force[i][1] -= fy;
+            torque[i] -= ai * f_s;
+            torque[j] -= aj * f_s;
+        }
+        rve.breaks = breaks;
+    }
+
+    /// Central-difference integration with Cundall's local non-viscous
+    /// damping on the fluctuating motion, per component:
+    /// a ← a (1 − α sign(a (v + a dt/2))) (YADE's form), then the cell.
+    fn integrate(&mut self, rve: &mut Rve) {
+        let dt = rve.dt;
+        let alpha = rve.dem.damping;
+        let lg = rve.cell.vel_grad;
+        let spin = rve.cell.spin();
+        let (l00, l01, l10, l11) = (lg[(0, 0)], lg[(0, 1)], lg[(1, 0)], lg[(1, 1)]);
+        let parts = &mut rve.parts;
+        let n = parts.len();
+        let damp = |a: f64, v: f64| -> f64 {
+            let s = a * (v + 0.5 * dt * a);
+            if s > 0.0 {
+                a * (1.0 - alpha)
+            } else if s < 0.0 {
+                a * (1.0 + alpha)
+            } else {
+                a
+            }
+        };
+        let (pos, vel, w, rot) = (
+            &mut parts.pos[..n],
+            &mut parts.vel[..n],
+            &mut parts.ang_vel[..n],
+            &mut parts.rot[..n],
+        );
+        let (mass, inertia) = (&parts.mass[..n], &parts.inertia[..n]);
+        let (force, torque) = (&self.force[..n], &self.torque[..n]);
+        for i in 0..n {
+            let inv_m = 1.0 / mass[i];
+            let ax = damp(force[i][0] * inv_m, vel[i][0]);
+            let ay = damp(force[i][1] * inv_m, vel[i][1]);
+            let aw = damp(torque[i] / inertia[i], w[i]);
+            vel[i][0] += ax * dt;
+            vel[i][1] += ay * dt;
+            w[i] += aw * dt;
+            let (x, y) = (pos[i][0], pos[i][1]);
+            pos[i][0] = x + (l00 * x + l01 * y + vel[i][0]) * dt;
+            pos[i][1] = y + (l10 * x + l11 * y + vel[i][1]) * dt;
+            rot[i] += (w[i] + spin) * dt;
+        }
+        rve.cell.advance(dt);
+    }
+
+    /// Resultant force on every disk from the contact forces stored now
+    /// (normals from the current positions). Used for the unbalanced ratio.
+    pub fn resultants(rve: &Rve) -> Vec<[f64; 2]> {
+        let mut f = vec![[0.0; 2]; rve.len()];
+        for p in rve.pairs.active() {
+            let (l, _) = rve.geometry(p);
+            let d = (l[0] * l[0] + l[1] * l[1]).sqrt();
+            let (nx, ny) = (l[0] / d, l[1] / d);
+            let (f_n, f_s) = (rve.pairs.fn_[p], rve.pairs.fs[p]);
+            let fx = f_n * nx - f_s * ny;
+            let fy = f_n * ny + f_s * nx;
+            let (i, j) = (rve.pairs.i[p] as usize, rve.pairs.j[p] as usize);
+            f[j][0] += fx;
+            f[j][1] += fy;
+            f[i][0] -= fx;
+            f[i][1] -= fy;
+        }
+        f
+    }
+}
