@@ -9,18 +9,11 @@ use std::path::PathBuf;
 /// folder (override with `FE2DEM_REFERENCE_DIR`, the folder holding
 /// `yade-rve-A`).
 fn reference_file(name: &str) -> Option<PathBuf> {
-    let ws = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let mut dirs: Vec<PathBuf> = Vec::new();
-    if let Some(d) = std::env::var_os("FE2DEM_REFERENCE_DIR") {
-        dirs.push(PathBuf::from(d));
-    }
-    dirs.push(ws.join("reference"));
-    dirs.push(ws.join("shared/reference"));
-    dirs.push(ws.join("../shared/reference"));
-    dirs.push(PathBuf::from("/work/shared/reference"));
-    dirs.into_iter()
-        .map(|d| d.join("yade-rve-A").join(name))
-        .find(|p| p.is_file())
+    // A copy of shared/reference/yade-rve-A lives in the repository so that
+    // these tests always run (never skip) on a fresh clone.
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/yade-rve-A").join(name);
+    assert!(p.is_file(), "reference file {} missing", p.display());
+    Some(p)
 }
 
 fn reference_text() -> Option<String> {

@@ -14,7 +14,7 @@ use nalgebra::Matrix2;
 use std::path::PathBuf;
 
 fn reference_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/reference/yade-rve-A")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/yade-rve-A")
 }
 
 fn load_reference() -> Rve {
