@@ -1,0 +1,285 @@
+//! Boundary conditions and load steps.
+//!
+//! A [`LoadStep`] says what changes over one load step: prescribed
+//! displacement increments (Dirichlet), follower pressures on boundary edges
+//! (ramped linearly from their start to their end value), and optional dead
+//! nodal forces. When the driver cuts a step into sub-steps [s₀, s₁] ⊂ [0, 1]
+//! the Dirichlet increments are scaled by s₁ − s₀ and the pressures/forces
+//! take their value at s₁.
+//!
+//! Biaxial test (SPEC §2, Fig. 4): bottom u_y = 0 (smooth), bottom-centre
+//! node also u_x = 0, top u_y prescribed (displacement control, downward in
+//! compression), left and right edges under the confining pressure σ₃ as a
+//! follower traction. Hydrostatic test: the same bottom support, pressure on
+//! the left, right and top edges (the bottom reaction supplies it on the
+//! bottom edge), ramped.
+
+use serde::{Deserialize, Serialize};
+
+use crate::assembly::SparsePattern;
+use crate::error::{NewtonError, RigidMode};
+use crate::mesh::Mesh;
+
+/// A prescribed displacement increment of one dof over the step.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Dirichlet {
+    /// Node.
+    pub node: usize,
+    /// 0 = x, 1 = y.
+    pub component: usize,
+    /// Displacement increment over the whole step (m).
+    pub increment: f64,
+}
+
+/// A follower pressure on one quadratic boundary edge (positive =
+/// compression, pushing against the outward normal).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EdgePressure {
+    /// `[start, middle, end]`, counter-clockwise around the domain.
+    pub edge: [usize; 3],
+    /// Pressure at the start of the step (Pa).
+    pub start: f64,
+    /// Pressure at the end of the step (Pa).
+    pub end: f64,
+}
+
+/// Dead nodal forces (dof-indexed), ramped from `start` to `end`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct NodalForces {
+    /// Total forces at the start of the step.
+    pub start: Vec<f64>,
+    /// Total forces at the end of the step.
+    pub end: Vec<f64>,
+}
+
+/// Which kind of test a step belongs to; decides how the global response
+/// is measured.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum LoadKind {
+    /// Biaxial compression: σ₁ from the top reaction.
+    Biaxial(Biaxial),
+    /// Hydrostatic loading: σ₁ from the bottom reaction.
+    Hydrostatic(Hydrostatic),
+    /// Anything else (σ₁ from the top reaction, σ₃ = 0).
+    Custom,
+}
+
+/// Biaxial compression step (SPEC §2).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Biaxial {
+    /// σ₃ on the left and right edges, > 0 compression (Pa).
+    pub confining_pressure: f64,
+    /// Shortening of the specimen in this step (m, > 0 moves the top down).
+    pub top_displacement_per_step: f64,
+}
+
+impl Biaxial {
+    /// The step that shortens the specimen by Δε₁ · ly (Δε₁ = 1e-3 is the
+    /// original's 0.1 % per step).
+    pub fn from_strain_increment(mesh: &Mesh, confining_pressure: f64, d_eps1: f64) -> Self {
+        Self {
+            confining_pressure,
+            top_displacement_per_step: d_eps1 * mesh.ly(),
+        }
+    }
+}
+
+/// Hydrostatic step: the pressure on the left, right and top edges goes
+/// from `pressure_start` to `pressure_end` (Pa, compression positive).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Hydrostatic {
+    /// Pressure at the start of the step.
+    pub pressure_start: f64,
+    /// Pressure at the end of the step.
+    pub pressure_end: f64,
+}
+
+impl Hydrostatic {
+    /// A linear ramp from `p0` to `p1` in `steps` equal steps.
+    pub fn ramp(p0: f64, p1: f64, steps: usize) -> Vec<Hydrostatic> {
+        let n = steps.max(1);
+        (0..n)
+            .map(|k| Hydrostatic {
+                pressure_start: p0 + (p1 - p0) * k as f64 / n as f64,
+                pressure_end: p0 + (p1 - p0) * (k + 1) as f64 / n as f64,
+            })
+            .collect()
+    }
+}
+
+/// Everything that changes over one load step.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LoadStep {
+    /// Prescribed increments (each dof at most once).
+    pub dirichlet: Vec<Dirichlet>,
+    /// Follower pressures.
+    pub pressures: Vec<EdgePressure>,
+    /// Dead nodal forces, if any.
+    pub nodal_forces: Option<NodalForces>,
+    /// What is measured.
+    pub kind: LoadKind,
+}
+
+fn bottom_support(mesh: &Mesh) -> Vec<Dirichlet> {
+    let b = mesh.boundary();
+    let mut d: Vec<Dirichlet> = b
+        .bottom
+        .nodes
+        .iter()
+        .map(|&node| Dirichlet { node, component: 1, increment: 0.0 })
+        .collect();
+    d.push(Dirichlet { node: b.bottom_centre, component: 0, increment: 0.0 });
+    d
+}
+
+impl LoadStep {
+    /// The biaxial step of SPEC §2 on `mesh`.
+    pub fn biaxial(mesh: &Mesh, b: &Biaxial) -> Self {
+        let bd = mesh.boundary();
+        let mut dirichlet = bottom_support(mesh);
+        dirichlet.extend(bd.top.nodes.iter().map(|&node| Dirichlet {
+            node,
+            component: 1,
+            increment: -b.top_displacement_per_step,
+        }));
+        let p = b.confining_pressure;
+        let pressures = bd
+            .left
+            .edges
+            .iter()
+            .chain(bd.right.edges.iter())
+            .map(|&edge| EdgePressure { edge, start: p, end: p })
+            .collect();
+        Self { dirichlet, pressures, nodal_forces: None, kind: LoadKind::Biaxial(*b) }
+    }
+
+    /// The hydrostatic step: pressure on left, right and top, bottom
+    /// supported.
+    pub fn hydrostatic(mesh: &Mesh, h: &Hydrostatic) -> Self {
+        let bd = mesh.boundary();
+        let pressures = bd
+            .left
+            .edges
+            .iter()
+            .chain(bd.right.edges.iter())
+            .chain(bd.top.edges.iter())
+            .map(|&edge| EdgePressure { edge, start: h.pressure_start, end: h.pressure_end })
+            .collect();
+        Self { dirichlet: bottom_support(mesh), pressures, nodal_forces: None, kind: LoadKind::Hydrostatic(*h) }
+    }
+
+    /// A step with only Dirichlet conditions.
+    pub fn displacement(dirichlet: Vec<Dirichlet>) -> Self {
+        Self { dirichlet, pressures: Vec::new(), nodal_forces: None, kind: LoadKind::Custom }
+    }
+
+    /// Checks indices and finiteness against the mesh.
+    pub fn validate(&self, mesh: &Mesh) -> Result<(), NewtonError> {
+        let bad = |reason: String| Err(NewtonError::InvalidLoad { reason });
+        let mut seen = vec![false; mesh.n_dofs()];
+        for d in &self.dirichlet {
+            if d.node >= mesh.n_nodes() || d.component > 1 {
+                return bad(format!("Dirichlet condition on node {} component {} is outside the mesh", d.node, d.component));
+            }
+            if !d.increment.is_finite() {
+                return bad(format!("non-finite increment on node {} component {}", d.node, d.component));
+            }
+            let dof = 2 * d.node + d.component;
+            if seen[dof] {
+                return bad(format!("node {} component {} is prescribed twice", d.node, d.component));
+            }
+            seen[dof] = true;
+        }
+        for p in &self.pressures {
+            if let Some(&n) = p.edge.iter().find(|&&n| n >= mesh.n_nodes()) {
+                return bad(format!("pressure edge {:?} has node {n} outside the mesh", p.edge));
+            }
+            if !(p.start.is_finite() && p.end.is_finite()) {
+                return bad(format!("non-finite pressure on edge {:?}", p.edge));
+            }
+        }
+        if let Some(f) = &self.nodal_forces {
+            for v in [&f.start, &f.end] {
+                if v.len() != mesh.n_dofs() {
+                    return bad(format!("nodal forces have length {}, the mesh has {} dofs", v.len(), mesh.n_dofs()));
+                }
+                if let Some(k) = v.iter().position(|x| !x.is_finite()) {
+                    return bad(format!("non-finite nodal force on node {} component {}", k / 2, k % 2));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Fails with the first rigid-body mode that the constrained dofs leave
+/// free: the restrictions of the three modes (1, 0), (0, 1),
+/// (−(y − ȳ), x − x̄)/L to the constrained dofs must be independent
+/// (smallest eigenvalue of their Gram matrix > 1e-10 of the largest).
+pub fn check_rigid_modes(mesh: &Mesh, constrained: &[bool]) -> Result<(), NewtonError> {
+    let x = mesh.coordinates();
+    let (mut xc, mut yc, mut cnt) = (0.0, 0.0, 0.0);
+    for p in x {
+        xc += p[0];
+        yc += p[1];
+        cnt += 1.0;
+    }
+    xc /= cnt;
+    yc /= cnt;
+    let l = mesh.lx().max(mesh.ly());
+    let mut gram = nalgebra::Matrix3::<f64>::zeros();
+    let (mut nxc, mut nyc) = (0usize, 0usize);
+    for (dof, &c) in constrained.iter().enumerate() {
+        if !c {
+            continue;
+        }
+        let p = x[dof / 2];
+        let v = if dof % 2 == 0 {
+            nxc += 1;
+            nalgebra::Vector3::new(1.0, 0.0, -(p[1] - yc) / l)
+        } else {
+            nyc += 1;
+            nalgebra::Vector3::new(0.0, 1.0, (p[0] - xc) / l)
+        };
+        gram += v * v.transpose();
+    }
+    if nxc == 0 {
+        return Err(NewtonError::Unconstrained(RigidMode::TranslationX));
+    }
+    if nyc == 0 {
+        return Err(NewtonError::Unconstrained(RigidMode::TranslationY));
+    }
+    let eig = gram.symmetric_eigenvalues();
+    let (min, max) = (eig.min(), eig.max());
+    if min <= 1e-10 * max {
+        return Err(NewtonError::Unconstrained(RigidMode::Rotation));
+    }
+    Ok(())
+}
+
+/// Imposes δu_c = `delta[c]` on the constrained dofs of the linear system
+/// K δu = rhs: moves K_fc δu_c to the right-hand side, then replaces the
+/// constrained rows and columns by identity rows/columns (the pattern is
+/// kept, so the symbolic factorisation stays valid).
+pub fn apply_dirichlet(pattern: &SparsePattern, values: &mut [f64], rhs: &mut [f64], constrained: &[bool], delta: &[f64]) {
+    let (cp, ri) = (pattern.col_ptr(), pattern.row_idx());
+    for c in 0..pattern.n() {
+        if constrained[c] {
+            let dc = delta[c];
+            for k in cp[c]..cp[c + 1] {
+                let r = ri[k];
+                if dc != 0.0 && !constrained[r] {
+                    rhs[r] -= values[k] * dc;
+                }
+                values[k] = if r == c { 1.0 } else { 0.0 };
+            }
+            rhs[c] = dc;
+        } else {
+            for k in cp[c]..cp[c + 1] {
+                if constrained[ri[k]] {
+                    values[k] = 0.0;
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,4 @@
+//! Element formulations. Only the eight-node serendipity quadrilateral is
+//! needed (SPEC §2).
+
+pub mod q8;

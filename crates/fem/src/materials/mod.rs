@@ -1,0 +1,3 @@
+//! Closed-form materials implementing [`crate::material::BatchMaterial`].
+
+pub mod linear_elastic;
