@@ -367,12 +367,26 @@ pub struct StageTimes {
     pub steps: u64,
 }
 
-/// Scratch for stepping cells: force and torque accumulators and timers.
-/// Holds no state of any cell; one per thread.
+/// Kinematics of one disk packed for the force pass (one cache line).
+#[derive(Debug, Clone, Copy, Default)]
+#[repr(C, align(64))]
+struct Body {
+    x: f64,
+    y: f64,
+    vx: f64,
+    vy: f64,
+    /// Total angular velocity (fluctuation + affine spin).
+    w: f64,
+    r: f64,
+}
+
+/// Scratch for stepping cells: packed kinematics, force and torque
+/// accumulators, timers. Holds no state of any cell; one per thread.
 #[derive(Debug, Default)]
 pub struct Stepper {
-    force: Vec<[f64; 2]>,
-    torque: Vec<f64>,
+    body: Vec<Body>,
+    /// Force (x, y) and torque per disk.
+    acc: Vec<[f64; 4]>,
     /// Collect per-stage timings (off by default).
     pub timing: bool,
     /// Accumulated stage timings.
@@ -437,20 +451,26 @@ impl Stepper {
 
     fn forces_with<L: ContactLaw>(&mut self, rve: &mut Rve, law: &L) {
         let n = rve.parts.len();
-        self.force.clear();
-        self.force.resize(n, [0.0; 2]);
-        self.torque.clear();
-        self.torque.resize(n, 0.0);
+        let spin = rve.cell.spin();
+        self.body.clear();
+        self.body.extend((0..n).map(|i| Body {
+            x: rve.parts.pos[i][0],
+            y: rve.parts.pos[i][1],
+            vx: rve.parts.vel[i][0],
+            vy: rve.parts.vel[i][1],
+            w: rve.parts.ang_vel[i] + spin,
+            r: rve.parts.radius[i],
+        }));
+        self.acc.clear();
+        self.acc.resize(n, [0.0; 4]);
         let h = rve.cell.h;
         let lg = rve.cell.vel_grad;
-        let spin = rve.cell.spin();
         let dt = rve.dt;
         let (h00, h01, h10, h11) = (h[(0, 0)], h[(0, 1)], h[(1, 0)], h[(1, 1)]);
         let (l00, l01, l10, l11) = (lg[(0, 0)], lg[(0, 1)], lg[(1, 0)], lg[(1, 1)]);
-        let parts = &rve.parts;
         let pairs = &mut rve.pairs;
-        let force = &mut self.force[..];
-        let torque = &mut self.torque[..];
+        let body = &self.body[..];
+        let acc = &mut self.acc[..];
         let mut breaks = rve.breaks;
         let np = pairs.len();
         let (pi, pj, pk) = (&pairs.i[..np], &pairs.j[..np], &pairs.k[..np]);
@@ -465,21 +485,16 @@ impl Stepper {
             &mut pairs.fn_[..np],
             &mut pairs.fs[..np],
         );
-        let (pos, vel, w, rad) = (
-            &parts.pos[..n],
-            &parts.vel[..n],
-            &parts.ang_vel[..n],
-            &parts.radius[..n],
-        );
         for p in 0..np {
             let i = pi[p] as usize;
             let j = pj[p] as usize;
+            let (bi, bj) = (body[i], body[j]);
             let k = pk[p];
             let (kx, ky) = (k[0] as f64, k[1] as f64);
-            let lx = pos[j][0] + h00 * kx + h01 * ky - pos[i][0];
-            let ly = pos[j][1] + h10 * kx + h11 * ky - pos[i][1];
+            let lx = bj.x + h00 * kx + h01 * ky - bi.x;
+            let ly = bj.y + h10 * kx + h11 * ky - bi.y;
             let d2 = lx * lx + ly * ly;
-            let rs = rad[i] + rad[j];
+            let rs = bi.r + bj.r;
             let st = &mut state[p];
             if *st == PairState::Open {
                 if d2 >= rs * rs {
@@ -494,12 +509,12 @@ impl Stepper {
             let (nx, ny) = (lx * inv, ly * inv);
             let delta = rs - d;
             // Contact-point arms r − δ/2: a rigid motion loads no contact.
-            let ai = rad[i] - 0.5 * delta;
-            let aj = rad[j] - 0.5 * delta;
+            let ai = bi.r - 0.5 * delta;
+            let aj = bj.r - 0.5 * delta;
             // Relative velocity of j's contact point w.r.t. i's, tangential part.
-            let vx = l00 * lx + l01 * ly + vel[j][0] - vel[i][0];
-            let vy = l10 * lx + l11 * ly + vel[j][1] - vel[i][1];
-            let vt = -ny * vx + nx * vy - aj * (w[j] + spin) - ai * (w[i] + spin);
+            let vx = l00 * lx + l01 * ly + bj.vx - bi.vx;
+            let vy = l10 * lx + l11 * ly + bj.vy - bi.vy;
+            let vt = -ny * vx + nx * vy - aj * bj.w - ai * bi.w;
             let kin = Kinematics {
                 delta,
                 dut: vt * dt,
@@ -515,26 +530,32 @@ impl Stepper {
                     fs: &mut fsv[p],
                 },
             );
-            match ev {
-                Event::None => {}
-                Event::BrokeTension => breaks.tension += 1,
-                Event::BrokeShear => breaks.shear += 1,
-            }
             fnv[p] = f_n;
-            if *st == PairState::Open {
-                fnv[p] = 0.0;
+            if ev != Event::None {
+                match ev {
+                    Event::BrokeTension => breaks.tension += 1,
+                    Event::BrokeShear => breaks.shear += 1,
+                    Event::None => {}
+                }
+                if *st == PairState::Open {
+                    continue;
+                }
+            } else if *st == PairState::Open {
                 continue;
             }
             let f_s = fsv[p];
             // Force on j: F_n n + F_s t with t = (−n_y, n_x).
             let fx = f_n * nx - f_s * ny;
             let fy = f_n * ny + f_s * nx;
-            force[j][0] += fx;
-            force[j][1] += fy;
-            force[i][0] -= fx;
-            force[i][1] -= fy;
-            torque[i] -= ai * f_s;
-            torque[j] -= aj * f_s;
+            let (ci, cj) = (&mut acc[i], ());
+            ci[0] -= fx;
+            ci[1] -= fy;
+            ci[2] -= ai * f_s;
+            let _ = cj;
+            let cj = &mut acc[j];
+            cj[0] += fx;
+            cj[1] += fy;
+            cj[2] -= aj * f_s;
         }
         rve.breaks = breaks;
     }
@@ -550,16 +571,12 @@ impl Stepper {
         let (l00, l01, l10, l11) = (lg[(0, 0)], lg[(0, 1)], lg[(1, 0)], lg[(1, 1)]);
         let parts = &mut rve.parts;
         let n = parts.len();
-        let damp = |a: f64, v: f64| -> f64 {
+        #[inline(always)]
+        fn damp(a: f64, v: f64, alpha: f64, dt: f64) -> f64 {
             let s = a * (v + 0.5 * dt * a);
-            if s > 0.0 {
-                a * (1.0 - alpha)
-            } else if s < 0.0 {
-                a * (1.0 + alpha)
-            } else {
-                a
-            }
-        };
+            let sign = (s > 0.0) as i32 as f64 - (s < 0.0) as i32 as f64;
+            a * (1.0 - alpha * sign)
+        }
         let (pos, vel, w, rot) = (
             &mut parts.pos[..n],
             &mut parts.vel[..n],
@@ -567,12 +584,12 @@ impl Stepper {
             &mut parts.rot[..n],
         );
         let (mass, inertia) = (&parts.mass[..n], &parts.inertia[..n]);
-        let (force, torque) = (&self.force[..n], &self.torque[..n]);
+        let acc = &self.acc[..n];
         for i in 0..n {
             let inv_m = 1.0 / mass[i];
-            let ax = damp(force[i][0] * inv_m, vel[i][0]);
-            let ay = damp(force[i][1] * inv_m, vel[i][1]);
-            let aw = damp(torque[i] / inertia[i], w[i]);
+            let ax = damp(acc[i][0] * inv_m, vel[i][0], alpha, dt);
+            let ay = damp(acc[i][1] * inv_m, vel[i][1], alpha, dt);
+            let aw = damp(acc[i][2] / inertia[i], w[i], alpha, dt);
             vel[i][0] += ax * dt;
             vel[i][1] += ay * dt;
             w[i] += aw * dt;

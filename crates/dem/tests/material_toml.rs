@@ -9,7 +9,9 @@ use std::path::PathBuf;
 fn reference_file(name: &str) -> Option<PathBuf> {
     // A copy of shared/reference/yade-rve-A lives in the repository so that
     // these tests always run (never skip) on a fresh clone.
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/yade-rve-A").join(name);
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/yade-rve-A")
+        .join(name);
     assert!(p.is_file(), "reference file {} missing", p.display());
     Some(p)
 }

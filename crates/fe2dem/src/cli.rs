@@ -1,0 +1,146 @@
+//! Command-line interface (SPEC §6). Keep names stable: scripts rely on them.
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use std::path::PathBuf;
+
+/// fe2dem — hierarchical multiscale FEM×DEM for cemented granular rock.
+#[derive(Debug, Parser)]
+#[command(name = "fe2dem", version, about)]
+pub struct Cli {
+    /// Log more (repeat for more detail).
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    pub verbose: u8,
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Top-level commands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run the built-in default case (minutes on a laptop).
+    Demo {
+        /// Output folder.
+        #[arg(long, default_value = "runs/demo")]
+        out: PathBuf,
+    },
+    /// Run a multiscale case file.
+    Run {
+        /// The case file (TOML).
+        case: PathBuf,
+        /// Output folder (default runs/<case name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Continue a killed run from its last checkpoint.
+        #[arg(long)]
+        resume: bool,
+    },
+    /// Work with single cells (RVEs).
+    #[command(subcommand)]
+    Rve(RveCommand),
+    /// Figures and summary of a finished run.
+    Report {
+        /// The run folder.
+        run_dir: PathBuf,
+    },
+    /// Benchmarks; each prints its headline figure on its last line.
+    #[command(subcommand)]
+    Bench(BenchCommand),
+}
+
+/// Which packing and material a command works on.
+#[derive(Debug, Args, Clone)]
+pub struct PackingArgs {
+    /// A `.pack` file, or a `.xyr` file (then `--material` gives its material).
+    #[arg(long)]
+    pub packing: PathBuf,
+    /// Material / DEM settings (TOML with [material] and [dem]) overriding the packing's.
+    #[arg(long)]
+    pub material: Option<PathBuf>,
+}
+
+/// Cell preparation recipe types.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum RveType {
+    /// Loose, with macro-pores (the paper's type A).
+    #[value(name = "A")]
+    A,
+    /// Dense (the paper's type B).
+    #[value(name = "B")]
+    B,
+}
+
+/// `fe2dem rve …`
+#[derive(Debug, Subcommand)]
+pub enum RveCommand {
+    /// Import a `.xyr` text packing into a native `.pack`.
+    Import {
+        /// The `.xyr` file.
+        file: PathBuf,
+        /// Material and DEM settings (TOML).
+        #[arg(long)]
+        material: Option<PathBuf>,
+        /// Bond every overlapping pair instead of reading `bond` lines.
+        #[arg(long)]
+        cement: bool,
+        /// The `.pack` to write.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Export a `.pack` as `.xyr` text.
+    Export {
+        /// The `.pack` file.
+        file: PathBuf,
+        /// The `.xyr` to write.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Print particles, contacts, bonds, porosity, coordination, stress.
+    Info {
+        /// A `.pack` or `.xyr` file.
+        file: PathBuf,
+        /// Material for a `.xyr` file.
+        #[arg(long)]
+        material: Option<PathBuf>,
+        /// One JSON object on stdout.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Prepare a dual-porosity cell (paper §2.1.2).
+    Prepare(crate::commands::lab::PrepareArgs),
+    /// Single-cell laboratory tests.
+    #[command(subcommand)]
+    Test(crate::commands::lab::TestCommand),
+    /// A series of drained biaxial tests and the fitted yield envelope.
+    Envelope(crate::commands::lab::EnvelopeArgs),
+    /// Force chains and contact-normal roses (PNG).
+    Plot(crate::commands::lab::PlotArgs),
+}
+
+/// `fe2dem bench …`
+#[derive(Debug, Subcommand)]
+pub enum BenchCommand {
+    /// DEM stepping speed of one cell (per thread).
+    Dem {
+        /// Packing (default: the YADE reference type-A cell, built in).
+        #[arg(long)]
+        packing: Option<PathBuf>,
+        /// Material for a `.xyr` packing.
+        #[arg(long)]
+        material: Option<PathBuf>,
+        /// DEM steps per cell.
+        #[arg(long, default_value_t = 20_000)]
+        steps: u64,
+        /// Cells stepped in parallel, one per thread.
+        #[arg(long, default_value_t = 1)]
+        threads: usize,
+    },
+    /// One Newton iteration on the 28×28 Q8 mesh.
+    Fem {
+        /// Repetitions (the median is reported).
+        #[arg(long, default_value_t = 5)]
+        repeats: usize,
+    },
+}

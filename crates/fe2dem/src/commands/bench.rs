@@ -1,0 +1,122 @@
+//! `fe2dem bench …`: headline figure on the last line as `<name>: <number>`.
+
+use super::load_packing;
+use crate::cli::BenchCommand;
+use dem::{Rve, Stepper};
+use nalgebra::Matrix2;
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// The YADE reference type-A cell (691 disks, 1155 bonds) and its material,
+/// built into the binary so that `bench dem` runs anywhere.
+const REFERENCE_XYR: &str = include_str!("../../../dem/tests/data/yade-rve-A/packing.xyr");
+const REFERENCE_MATERIAL: &str = include_str!("../../../dem/tests/data/yade-rve-A/material.toml");
+
+/// The built-in reference cell.
+pub fn reference_cell() -> anyhow::Result<Rve> {
+    let xyr = dem::io::parse_xyr(REFERENCE_XYR, "reference packing.xyr")?;
+    let mat = dem::material::parse_material_toml(REFERENCE_MATERIAL, "reference material.toml")?;
+    Ok(dem::packing::rve_from_xyr(
+        &xyr,
+        mat.material,
+        mat.dem,
+        false,
+        "reference packing.xyr",
+    )?)
+}
+
+/// Run a benchmark.
+pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
+    match cmd {
+        BenchCommand::Dem {
+            packing,
+            material,
+            steps,
+            threads,
+        } => bench_dem(packing, material, steps, threads),
+        BenchCommand::Fem { repeats } => bench_fem(repeats),
+    }
+}
+
+fn bench_dem(
+    packing: Option<std::path::PathBuf>,
+    material: Option<std::path::PathBuf>,
+    steps: u64,
+    threads: usize,
+) -> anyhow::Result<()> {
+    if threads == 0 || steps == 0 {
+        return Err(super::bad("--threads and --steps must be at least 1"));
+    }
+    let mut base = match &packing {
+        Some(p) => load_packing(p, material.as_deref())?,
+        None => reference_cell()?,
+    };
+    base.cell.vel_grad = Matrix2::new(0.0, 0.0, 0.0, -1.0);
+    let n = base.len();
+    println!(
+        "cell: {} disks, {} pairs listed, dt {:.3e} s, L = diag(0, -1) /s, {steps} steps x {threads} cell(s)",
+        n,
+        base.pairs.len(),
+        base.dt
+    );
+
+    // Snapshot + restore against 100 steps, on one thread.
+    {
+        let mut rve = base.clone();
+        let mut st = Stepper::new();
+        st.run(&mut rve, 200);
+        let snap = rve.clone();
+        let t = Instant::now();
+        st.run(&mut rve, 100);
+        let t100 = t.elapsed().as_secs_f64();
+        let reps = 200;
+        let t = Instant::now();
+        let mut copy = snap.clone();
+        for _ in 0..reps {
+            let s = std::hint::black_box(&snap);
+            copy.restore_from(s);
+            rve.restore_from(&copy);
+        }
+        let tsr = t.elapsed().as_secs_f64() / reps as f64;
+        println!(
+            "snapshot+restore: {:.1} us = {:.2} % of 100 steps ({:.1} us)",
+            tsr * 1e6,
+            100.0 * tsr / t100,
+            t100 * 1e6
+        );
+    }
+
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()?;
+    let t = Instant::now();
+    let results: Vec<dem::rve::StageTimes> = pool.install(|| {
+        (0..threads)
+            .into_par_iter()
+            .map(|_| {
+                let mut rve = base.clone();
+                let mut st = Stepper::new();
+                st.timing = true;
+                st.run(&mut rve, steps);
+                st.times
+            })
+            .collect()
+    });
+    let wall = t.elapsed().as_secs_f64();
+    let tm = results[0];
+    let per = |d: std::time::Duration| d.as_secs_f64() / tm.steps as f64 * 1e6;
+    println!(
+        "per step (thread 0): detection {:.2} us, forces {:.2} us, integration {:.2} us",
+        per(tm.detection),
+        per(tm.forces),
+        per(tm.integration)
+    );
+    let rate = (n as f64) * (steps as f64) * (threads as f64) / wall;
+    println!("wall: {wall:.3} s");
+    println!("particle-steps/s: {rate:.3e}");
+    Ok(())
+}
+
+fn bench_fem(_repeats: usize) -> anyhow::Result<()> {
+    anyhow::bail!("`bench fem` arrives with the FEM crate (issue 4)")
+}

@@ -1,0 +1,111 @@
+//! Command handlers, one module per command family.
+
+pub mod bench;
+pub mod lab;
+pub mod rve;
+
+use anyhow::Context;
+use dem::Rve;
+use dem::error::InputError;
+use dem::material::{MaterialFile, key_line};
+use std::path::Path;
+
+/// A bad-input error (exit status 2): an impossible parameter or a malformed file.
+#[derive(Debug)]
+pub struct BadInput(pub String);
+
+impl std::fmt::Display for BadInput {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for BadInput {}
+
+/// Exit status of an error: 2 for bad input, 1 otherwise.
+pub fn exit_code(e: &anyhow::Error) -> i32 {
+    for cause in e.chain() {
+        if cause.is::<BadInput>() {
+            return 2;
+        }
+        if let Some(ie) = cause.downcast_ref::<InputError>() {
+            return if matches!(ie, InputError::Io { err, .. } if err.kind() != std::io::ErrorKind::NotFound)
+            {
+                1
+            } else {
+                2
+            };
+        }
+        if cause.is::<clap::Error>() {
+            return 2;
+        }
+    }
+    1
+}
+
+/// Shorthand for a bad-input error.
+pub fn bad(msg: impl Into<String>) -> anyhow::Error {
+    anyhow::Error::new(BadInput(msg.into()))
+}
+
+/// A command that arrives with a later issue.
+pub fn not_yet(what: &str, _out: &Path) -> anyhow::Result<()> {
+    anyhow::bail!("`{what}` is not implemented yet in this version")
+}
+
+/// Read a material file; if it does not set `material.thickness`, adopt
+/// `thickness` (the packing's) so that only an explicit mismatch is an error.
+pub fn read_material(path: &Path, thickness: Option<f64>) -> anyhow::Result<MaterialFile> {
+    let text = std::fs::read_to_string(path).map_err(|e| InputError::Io {
+        source_name: path.display().to_string(),
+        err: e,
+    })?;
+    let mut m = dem::material::parse_material_toml(&text, &path.display().to_string())?;
+    if let Some(t) = thickness
+        && key_line(&text, "material", "thickness").is_none()
+    {
+        m.material.thickness = t;
+    }
+    Ok(m)
+}
+
+/// Load a packing: `.pack` (self-contained; `material` overrides its
+/// settings) or `.xyr` (with `material`, default Table 1 values).
+pub fn load_packing(path: &Path, material: Option<&Path>) -> anyhow::Result<Rve> {
+    let is_xyr = path.extension().is_some_and(|e| e == "xyr");
+    if is_xyr {
+        let xyr = dem::io::read_xyr(path)?;
+        let mat = match material {
+            Some(m) => read_material(m, Some(xyr.thickness))?,
+            None => {
+                let mut m = MaterialFile::default();
+                m.material.thickness = xyr.thickness;
+                m
+            }
+        };
+        let rve = dem::packing::rve_from_xyr(
+            &xyr,
+            mat.material,
+            mat.dem,
+            false,
+            &path.display().to_string(),
+        )?;
+        Ok::<Rve, anyhow::Error>(rve)
+    } else {
+        let mut rve = dem::packing::load_pack(path)?;
+        if let Some(m) = material {
+            let mat = read_material(m, Some(rve.material.thickness))?;
+            if (mat.material.thickness - rve.material.thickness).abs() > 1e-12 {
+                return Err(bad(format!(
+                    "{}: material thickness {} m differs from the packing's {} m",
+                    m.display(),
+                    mat.material.thickness,
+                    rve.material.thickness
+                )));
+            }
+            rve.set_material(mat.material, mat.dem);
+        }
+        Ok(rve)
+    }
+    .with_context(|| format!("loading packing {}", path.display()))
+}
