@@ -12,7 +12,9 @@
 //!    K_t = Σ Bᵀ D B w|J| − ∂f_ext/∂u and R; test convergence; solve
 //!    K_t δu = R with δu = 0 on the Dirichlet dofs.
 //!
-//! Convergence: ‖δu‖/‖Δu‖ < tol (the original's test, 1e-2 by default)
+//! Convergence: ‖δu‖/‖Δu‖ < tol (the original's test, 1e-2 by default;
+//! ‖Δu‖ floored at 1e-10·max(lx, ly)·√n_dofs so that a step where nothing
+//! moves converges)
 //! and/or ‖R_free‖/max(‖f_int‖, ‖f_ext‖) < tol (2-norms; f_int over all
 //! dofs, so the reactions make the scale). One material evaluation per
 //! iteration.
@@ -637,7 +639,11 @@ impl Solver {
             }
             let dnorm = norm(&sc.rhs);
             let unorm = norm(&sc.du);
-            let displacement_ratio = if unorm > 0.0 { dnorm / unorm } else { 0.0 };
+            // Floor of the denominator: 1e-10 of the specimen size per dof,
+            // so that a step in which nothing moves (‖Δu‖ at round-off)
+            // does not read as ‖δu‖/‖Δu‖ ≈ 1.
+            let floor = 1e-10 * mesh.lx().max(mesh.ly()) * (sc.du.len() as f64).sqrt();
+            let displacement_ratio = dnorm / unorm.max(floor);
             if let Err(e) = sc.evaluate(mesh, mat) {
                 return Err(match e {
                     Attempt::Retry(r, _) => Attempt::Retry(r, rows),

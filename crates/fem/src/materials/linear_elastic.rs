@@ -112,9 +112,16 @@ impl LinearElastic {
         if f.determinant() <= 0.0 {
             return None;
         }
-        let r = polar_rotation(&f);
-        let v = f * r.transpose();
-        let eps = 0.5 * (v + v.transpose()) - Matrix2::identity();
+        // V − I = G Rᵀ + (Rᵀ − I), with cos θ − 1 = −2 sin²(θ/2): no
+        // cancellation for small increments (F Rᵀ − I would lose
+        // log10(1/|G|) digits).
+        let theta = (grad_du[(1, 0)] - grad_du[(0, 1)]).atan2(2.0 + grad_du[(0, 0)] + grad_du[(1, 1)]);
+        let (s, c) = theta.sin_cos();
+        let r = Matrix2::new(c, -s, s, c);
+        let cm1 = -2.0 * (0.5 * theta).sin().powi(2);
+        let rt_minus_i = Matrix2::new(cm1, s, -s, cm1);
+        let v_minus_i = grad_du * r.transpose() + rt_minus_i;
+        let eps = 0.5 * (v_minus_i + v_minus_i.transpose());
         let (lambda, mu) = lame(self.youngs_modulus, self.poisson_ratio);
         let rotated = r * sigma_n * r.transpose();
         let stress = rotated + Matrix2::identity() * (lambda * eps.trace()) + eps * (2.0 * mu);
