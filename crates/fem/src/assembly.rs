@@ -341,3 +341,45 @@ pub fn body_force(mesh: &Mesh, b: impl Fn([f64; 2]) -> [f64; 2]) -> Vec<f64> {
     }
     f
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The follower-pressure load stiffness against central differences of
+    /// f_ext (STYLE.md item 7). f_ext is quadratic in u, so central
+    /// differences are exact up to round-off: tolerance 1e-8·p.
+    #[test]
+    fn follower_pressure_stiffness_matches_finite_differences() {
+        let mesh = Mesh::rectangle(1.0, 1.0, 1, 1).unwrap();
+        let pattern = SparsePattern::new(&mesh);
+        let edge = mesh.boundary().right.edges[0];
+        let n = mesh.n_dofs();
+        let du: Vec<f64> = (0..n).map(|i| 0.01 * ((i * 7 % 5) as f64 - 2.0)).collect();
+        let p = 3.0;
+        let mut values = vec![0.0; pattern.nnz()];
+        let mut f = vec![0.0; n];
+        add_follower_pressure(&edge, p, mesh.coordinates(), &du, &mut f, Some((&pattern, &mut values)));
+        let h = 1e-6;
+        for j in 0..n {
+            let (mut up, mut um) = (du.clone(), du.clone());
+            up[j] += h;
+            um[j] -= h;
+            let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
+            add_follower_pressure(&edge, p, mesh.coordinates(), &up, &mut fp, None);
+            add_follower_pressure(&edge, p, mesh.coordinates(), &um, &mut fm, None);
+            for i in 0..n {
+                let dfd = (fp[i] - fm[i]) / (2.0 * h);
+                // values hold −∂f_ext/∂u.
+                let k = pattern.find(i, j).map_or(0.0, |k| values[k]);
+                assert!((dfd + k).abs() < 1e-8 * p, "({i},{j}): fd {dfd}, -K {}", -k);
+            }
+        }
+        // The resultant of a uniform pressure on the straight right edge
+        // of length 1 is −p in x.
+        let mut f0 = vec![0.0; n];
+        add_follower_pressure(&edge, p, mesh.coordinates(), &vec![0.0; n], &mut f0, None);
+        let fx: f64 = f0.iter().step_by(2).sum();
+        assert!((fx + p).abs() < 1e-14, "{fx}");
+    }
+}

@@ -9,9 +9,11 @@ use nalgebra::{Matrix2, Matrix4};
 /// tangent:
 /// σ = σ₀ + (1 + β ε:ε) C:ε, ε = εₙ + sym G,
 /// D\[(ij),(kl)\] = (1 + β ε:ε) C\[(ij),(kl)\] + 2β (C:ε)ᵢⱼ εₖₗ.
+/// β may differ per Gauss point (`beta[g]`), making the field
+/// heterogeneous.
 pub struct Nonlinear {
     pub c: Matrix4<f64>,
-    pub beta: f64,
+    pub beta: Vec<f64>,
     pub sigma0: Matrix2<f64>,
     pub committed: Vec<Matrix2<f64>>,
     pub trial: Vec<Matrix2<f64>>,
@@ -21,19 +23,20 @@ impl Nonlinear {
     pub fn new(n: usize, e: f64, nu: f64, beta: f64, sigma0: Matrix2<f64>) -> Self {
         Self {
             c: plane_strain_stiffness(e, nu),
-            beta,
+            beta: vec![beta; n],
             sigma0,
             committed: vec![Matrix2::zeros(); n],
             trial: vec![Matrix2::zeros(); n],
         }
     }
 
-    pub fn response(&self, eps: &Matrix2<f64>) -> MaterialResponse {
+    pub fn response(&self, g: usize, eps: &Matrix2<f64>) -> MaterialResponse {
         let ev = nalgebra::Vector4::new(eps[(0, 0)], eps[(0, 1)], eps[(1, 0)], eps[(1, 1)]);
         let ce = self.c * ev;
-        let s = 1.0 + self.beta * eps.norm_squared();
+        let beta = self.beta[g];
+        let s = 1.0 + beta * eps.norm_squared();
         let stress = self.sigma0 + Matrix2::new(ce[0], ce[1], ce[2], ce[3]) * s;
-        let tangent = self.c * s + ce * ev.transpose() * (2.0 * self.beta);
+        let tangent = self.c * s + ce * ev.transpose() * (2.0 * beta);
         MaterialResponse { stress, tangent }
     }
 }
@@ -47,7 +50,7 @@ impl BatchMaterial for Nonlinear {
         for g in 0..grad_du.len() {
             let eps = self.committed[g] + 0.5 * (grad_du[g] + grad_du[g].transpose());
             self.trial[g] = eps;
-            out[g] = self.response(&eps);
+            out[g] = self.response(g, &eps);
         }
         Ok(())
     }
