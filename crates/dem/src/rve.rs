@@ -378,6 +378,9 @@ struct Body {
     /// Total angular velocity (fluctuation + affine spin).
     w: f64,
     r: f64,
+    /// 1/m and 1/I, for the integration.
+    inv_m: f64,
+    inv_i: f64,
 }
 
 /// Scratch for stepping cells: packed kinematics, force and torque
@@ -460,6 +463,8 @@ impl Stepper {
             vy: rve.parts.vel[i][1],
             w: rve.parts.ang_vel[i] + spin,
             r: rve.parts.radius[i],
+            inv_m: 1.0 / rve.parts.mass[i],
+            inv_i: 1.0 / rve.parts.inertia[i],
         }));
         self.acc.clear();
         self.acc.resize(n, [0.0; 4]);
@@ -488,7 +493,7 @@ impl Stepper {
         for p in 0..np {
             let i = pi[p] as usize;
             let j = pj[p] as usize;
-            let (bi, bj) = (body[i], body[j]);
+            let (bi, bj) = (&body[i], &body[j]);
             let k = pk[p];
             let (kx, ky) = (k[0] as f64, k[1] as f64);
             let lx = bj.x + h00 * kx + h01 * ky - bi.x;
@@ -547,11 +552,10 @@ impl Stepper {
             // Force on j: F_n n + F_s t with t = (−n_y, n_x).
             let fx = f_n * nx - f_s * ny;
             let fy = f_n * ny + f_s * nx;
-            let (ci, cj) = (&mut acc[i], ());
+            let ci = &mut acc[i];
             ci[0] -= fx;
             ci[1] -= fy;
             ci[2] -= ai * f_s;
-            let _ = cj;
             let cj = &mut acc[j];
             cj[0] += fx;
             cj[1] += fy;
@@ -583,13 +587,13 @@ impl Stepper {
             &mut parts.ang_vel[..n],
             &mut parts.rot[..n],
         );
-        let (mass, inertia) = (&parts.mass[..n], &parts.inertia[..n]);
         let acc = &self.acc[..n];
+        let body = &self.body[..n];
         for i in 0..n {
-            let inv_m = 1.0 / mass[i];
+            let inv_m = body[i].inv_m;
             let ax = damp(acc[i][0] * inv_m, vel[i][0], alpha, dt);
             let ay = damp(acc[i][1] * inv_m, vel[i][1], alpha, dt);
-            let aw = damp(acc[i][2] / inertia[i], w[i], alpha, dt);
+            let aw = damp(acc[i][2] * body[i].inv_i, w[i], alpha, dt);
             vel[i][0] += ax * dt;
             vel[i][1] += ay * dt;
             w[i] += aw * dt;

@@ -21,7 +21,14 @@ fn main() {
     let result = match cli.command {
         Command::Rve(c) => commands::rve::run(c),
         Command::Bench(c) => commands::bench::run(c),
-        Command::Demo { out } => commands::not_yet("demo (the multiscale run, issue 5)", &out),
+        Command::Demo { out } => {
+            println!(
+                "fe2dem demo: the multiscale demo (Case I, reduced) arrives with the run issue (issue 5); \
+                 it will write to {}. Meanwhile: `fe2dem rve info --material M.toml FILE.xyr`, `fe2dem bench dem`.",
+                out.display()
+            );
+            Ok(())
+        }
         Command::Run { out, .. } => commands::not_yet(
             "run (the multiscale run, issue 5)",
             &out.unwrap_or_default(),

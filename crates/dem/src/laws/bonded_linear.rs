@@ -50,7 +50,7 @@ impl ContactLaw for BondedLinear {
                     }
                     *state = PairState::Frictional;
                     let fmax = fn_ * self.tan_phi;
-                    *fs = trial * (fmax / trial.abs());
+                    *fs = fmax.copysign(trial);
                     return (fn_, Event::BrokeShear);
                 }
                 *fs = trial;

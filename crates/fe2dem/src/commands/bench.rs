@@ -117,6 +117,20 @@ fn bench_dem(
     Ok(())
 }
 
-fn bench_fem(_repeats: usize) -> anyhow::Result<()> {
-    anyhow::bail!("`bench fem` arrives with the FEM crate (issue 4)")
+fn bench_fem(repeats: usize) -> anyhow::Result<()> {
+    let r = fem::bench::bench_newton_iteration(28, 28, repeats.max(1));
+    println!(
+        "mesh: 28 x 28 Q8, {} dofs, elastic tangent at every Gauss point, one thread",
+        r.dofs
+    );
+    println!("symbolic factorisation (once): {:.3} ms", r.symbolic_ms);
+    println!(
+        "per iteration (median of {}): assemble {:.3} ms, factorise {:.3} ms, solve {:.3} ms",
+        repeats.max(1),
+        r.assemble_ms,
+        r.factorise_ms,
+        r.solve_ms
+    );
+    println!("newton-iteration-ms: {:.3}", r.total_ms);
+    Ok(())
 }
