@@ -9,14 +9,17 @@
 
 pub mod cell;
 pub mod contacts;
+pub mod control;
 pub mod error;
 pub mod homogenize;
 pub mod io;
+pub mod labtest;
 pub mod laws;
 pub mod material;
 pub mod neighbor;
 pub mod packing;
 pub mod particles;
+pub mod prepare;
 pub mod rve;
 
 pub use cell::PeriodicCell;

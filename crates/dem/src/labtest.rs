@@ -1,0 +1,1 @@
+//! Single-cell laboratory tests (issue 3).
