@@ -143,8 +143,8 @@ impl Verlet {
 
         // 3. Candidate pairs within r_i + r_j + skin, canonical, as keys.
         let mut cand: Vec<(u64, u32, u32, [i32; 2])> = Vec::with_capacity(4 * n);
-        for i in 0..n {
-            let (bx, by) = bin_of(s[i]);
+        for (i, si) in s.iter().enumerate() {
+            let (bx, by) = bin_of(*si);
             let xi = parts.pos[i];
             let ri = parts.radius[i];
             for oy in -1i64..=1 {

@@ -249,10 +249,11 @@ impl Rve {
         {
             return Err("a disk has a non-finite position or velocity".into());
         }
-        if !(self.cell.area() > 0.0) || self.cell.h.iter().any(|v| !v.is_finite()) {
+        let area = self.cell.area();
+        if area.is_nan() || area <= 0.0 || self.cell.h.iter().any(|v| !v.is_finite()) {
             return Err("the cell matrix is degenerate or non-finite".into());
         }
-        if !(self.dt > 0.0 && self.dt.is_finite()) {
+        if self.dt.is_nan() || self.dt <= 0.0 || !self.dt.is_finite() {
             return Err(format!("the time step {} is not positive", self.dt));
         }
         Ok(())

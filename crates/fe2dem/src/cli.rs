@@ -116,7 +116,16 @@ pub enum RveCommand {
     /// A series of drained biaxial tests and the fitted yield envelope.
     Envelope(crate::commands::lab::EnvelopeArgs),
     /// Force chains and contact-normal roses (PNG).
-    Plot(crate::commands::lab::PlotArgs),
+    Plot {
+        /// A `.pack` or `.xyr` file.
+        file: PathBuf,
+        /// Material for a `.xyr` file.
+        #[arg(long)]
+        material: Option<PathBuf>,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
 }
 
 /// `fe2dem bench …`

@@ -60,8 +60,25 @@ pub fn run(cmd: RveCommand) -> anyhow::Result<()> {
         RveCommand::Prepare(a) => lab::prepare(a),
         RveCommand::Test(t) => lab::test(t),
         RveCommand::Envelope(a) => lab::envelope(a),
-        RveCommand::Plot(a) => lab::plot(a),
+        RveCommand::Plot {
+            file,
+            material,
+            out,
+        } => plot(&file, material.as_deref(), &out),
     }
+}
+
+/// `rve plot`: force chains and compressive/tensile contact-normal roses.
+fn plot(
+    file: &std::path::Path,
+    material: Option<&std::path::Path>,
+    out: &std::path::Path,
+) -> anyhow::Result<()> {
+    let rve = load_packing(file, material)?;
+    for f in crate::output::plot::cell_pictures(out, &rve)? {
+        println!("wrote {}", f.display());
+    }
+    Ok(())
 }
 
 fn print_summary(s: &homogenize::Summary) {

@@ -1,0 +1,3 @@
+//! Output writers: figures (PNG/SVG).
+
+pub mod plot;
