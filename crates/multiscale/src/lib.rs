@@ -1,1 +1,26 @@
-//! DEM cells as the FEM batch material (issue 5).
+//! DEM cells as the FEM's batch material (issue 5): the hierarchical
+//! FEM×DEM coupling of fe2dem.
+//!
+//! - [`material`]: [`DemMaterial`], one periodic bonded-disk cell per Gauss
+//!   point behind [`fem::BatchMaterial`] (trial/committed cells, rayon,
+//!   bitwise-deterministic for any thread count), and per-Gauss-point
+//!   outputs.
+//! - [`heterogeneity`]: bond-strength fields over the Gauss points
+//!   (homogeneous, position-seeded Gaussian, weak points, correlated).
+//! - [`driver`]: the coupled drained biaxial test, [`run_biaxial`].
+//! - [`lattice_cell`]: a small bonded cell built in code (tests, demos).
+//!
+//! Conventions: the FEM side is tension positive; every output here
+//! ([`GaussPointOutput`], [`StepRow`]) is compression positive.
+
+pub mod driver;
+pub mod error;
+pub mod heterogeneity;
+pub mod lattice_cell;
+pub mod material;
+
+pub use driver::{BiaxialConfig, BiaxialRun, StepRow, run_biaxial};
+pub use error::MultiscaleError;
+pub use heterogeneity::{CorrelatedField, GaussianField, Heterogeneity, WeakPoints};
+pub use lattice_cell::{LatticeCell, lattice_cell};
+pub use material::{DebondTotals, DemMaterial, DemState, GaussPointOutput, WorkCounters};

@@ -1,0 +1,276 @@
+//! The coupled drained biaxial test (SPEC §2, Fig. 4): a structured Q8 mesh
+//! with one DEM cell per Gauss point, displacement-controlled load steps.
+//!
+//! Set-up: every cell starts as a clone of one packing (`template`),
+//! assumed consolidated isotropically at σ₃, with its bond strengths from
+//! the [`Heterogeneity`]. The FEM takes the initial stress from the material
+//! itself: before the first step the Newton solver evaluates every cell at
+//! ∇Δu = 0, so the specimen starts in equilibrium with the confining
+//! pressure σ₃ when the template's stress is σ₃ I (compression positive);
+//! [`BiaxialRun::initial_stress`] reports the template's stress for a check.
+//!
+//! Each load step shortens the specimen by Δε₁ · ly ([`fem::Biaxial`]);
+//! the Newton solver cuts it into sub-steps when needed, the material
+//! commits each converged sub-step, and the debonding of the load step is
+//! counted from [`DemMaterial::mark_load_step`].
+
+use dem::{BondBreaks, Rve, homogenize};
+use fem::{Biaxial, FemState, LoadStep, Mesh, NewtonSettings, Solver, StepReport};
+use nalgebra::Matrix2;
+use serde::{Deserialize, Serialize};
+
+use crate::error::MultiscaleError;
+use crate::heterogeneity::Heterogeneity;
+use crate::material::{DemMaterial, DemState};
+
+/// Everything that defines a coupled biaxial run (plain data).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BiaxialConfig {
+    /// Specimen width lx (m); the paper's is 0.05.
+    pub width: f64,
+    /// Specimen height ly (m); the paper's is 0.05.
+    pub height: f64,
+    /// Elements in x (14 in the paper, 28 for the mesh study).
+    pub nx: usize,
+    /// Elements in y.
+    pub ny: usize,
+    /// Confining pressure σ₃ (Pa, compression positive).
+    pub confining_pressure: f64,
+    /// Axial strain per load step Δε₁ (1e-3 = the original's 0.1 %).
+    pub strain_increment: f64,
+    /// Number of load steps.
+    pub steps: usize,
+    /// Newton settings.
+    pub newton: NewtonSettings,
+    /// Bond-strength heterogeneity; the means are the template's C_n, C_t.
+    pub heterogeneity: Heterogeneity,
+}
+
+impl Default for BiaxialConfig {
+    /// The paper's specimen (50 mm × 50 mm, 14 × 14) at σ₃ = 10 MPa,
+    /// 0.1 % per step, homogeneous, 1 step.
+    fn default() -> Self {
+        Self {
+            width: 0.05,
+            height: 0.05,
+            nx: 14,
+            ny: 14,
+            confining_pressure: 10e6,
+            strain_increment: 1e-3,
+            steps: 1,
+            newton: NewtonSettings::default(),
+            heterogeneity: Heterogeneity::Homogeneous,
+        }
+    }
+}
+
+/// Global response after one load step. **Compression positive**.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StepRow {
+    /// Load steps done (1 after the first).
+    pub step: usize,
+    /// Axial strain ε₁ (top shortening / initial height).
+    pub eps1: f64,
+    /// Axial stress σ₁ (top reaction / current top length, Pa).
+    pub sigma1: f64,
+    /// Confining stress σ₃ (Pa).
+    pub sigma3: f64,
+    /// Deviatoric stress q = σ₁ − σ₃ (Pa).
+    pub q: f64,
+    /// Lateral strain ε₃ (negative when the specimen bulges).
+    pub eps3: f64,
+    /// Specimen volumetric strain (area).
+    pub eps_v: f64,
+    /// Mean porosity of the cells.
+    pub mean_porosity: f64,
+    /// Bonds broken in this load step, all Gauss points, by mode.
+    pub debond_step: BondBreaks,
+    /// Bonds broken since cementation, all Gauss points, by mode.
+    pub debond_total: BondBreaks,
+    /// Newton iterations of the step (abandoned sub-steps included).
+    pub newton_iterations: usize,
+    /// Step cuts (halvings).
+    pub cuts: usize,
+    /// Cell evaluations in the step.
+    pub cell_evaluations: u64,
+    /// DEM steps in the step, all cells.
+    pub dem_steps: u64,
+}
+
+/// A coupled biaxial run in progress: the FEM solver (with its state), the
+/// DEM material (with its state) and the rows so far. Checkpoint with
+/// `solver.state` ([`FemState`]), `material.state()` ([`DemState`]) and
+/// `rows`; resume with [`BiaxialRun::from_state`].
+pub struct BiaxialRun {
+    /// The run's parameters.
+    pub config: BiaxialConfig,
+    /// The Newton solver and the FEM state.
+    pub solver: Solver,
+    /// The cells.
+    pub material: DemMaterial,
+    /// Response after each load step so far.
+    pub rows: Vec<StepRow>,
+    /// Report of the last load step (convergence table), if any.
+    pub last_report: Option<StepReport>,
+    load: LoadStep,
+}
+
+fn newton_err(step: usize) -> impl Fn(fem::NewtonError) -> MultiscaleError {
+    move |source| MultiscaleError::Newton { step, source }
+}
+
+impl BiaxialRun {
+    /// Mesh, heterogeneous strengths and cells for `config`; nothing is
+    /// solved yet.
+    pub fn new(config: BiaxialConfig, template: &Rve) -> Result<Self, MultiscaleError> {
+        check_config(&config)?;
+        let mesh = Mesh::rectangle(config.width, config.height, config.nx, config.ny)?;
+        let mean = [
+            template.material.normal_cohesion,
+            template.material.shear_cohesion,
+        ];
+        let strengths = config.heterogeneity.strengths(&mesh, mean)?;
+        let material = DemMaterial::from_template(template, &strengths);
+        let solver = Solver::new(mesh, config.newton).map_err(newton_err(0))?;
+        Ok(Self::assemble(config, solver, material, Vec::new()))
+    }
+
+    /// Resume from checkpointed states.
+    pub fn from_state(
+        config: BiaxialConfig,
+        fem: FemState,
+        dem: DemState,
+        rows: Vec<StepRow>,
+    ) -> Result<Self, MultiscaleError> {
+        check_config(&config)?;
+        dem.check()
+            .map_err(|reason| MultiscaleError::InvalidParameter {
+                what: "DEM state",
+                reason,
+            })?;
+        let ng = fem.mesh.n_gauss_points();
+        if dem.len() != ng {
+            return Err(MultiscaleError::CellCount {
+                cells: dem.len(),
+                gauss_points: ng,
+            });
+        }
+        let step = fem.step;
+        let solver = Solver::from_state(fem, config.newton).map_err(newton_err(step))?;
+        Ok(Self::assemble(
+            config,
+            solver,
+            DemMaterial::from_state(dem),
+            rows,
+        ))
+    }
+
+    fn assemble(
+        config: BiaxialConfig,
+        solver: Solver,
+        material: DemMaterial,
+        rows: Vec<StepRow>,
+    ) -> Self {
+        let b = Biaxial::from_strain_increment(
+            solver.mesh(),
+            config.confining_pressure,
+            config.strain_increment,
+        );
+        let load = LoadStep::biaxial(solver.mesh(), &b);
+        Self {
+            config,
+            solver,
+            material,
+            rows,
+            last_report: None,
+            load,
+        }
+    }
+
+    /// Stress of the first cell (compression positive): the specimen starts
+    /// in equilibrium when it is ≈ σ₃ I.
+    pub fn initial_stress(&self) -> Matrix2<f64> {
+        homogenize::stress(self.material.cell(0))
+    }
+
+    /// Load steps done.
+    pub fn steps_done(&self) -> usize {
+        self.solver.state.step
+    }
+
+    /// Whether all `config.steps` are done.
+    pub fn finished(&self) -> bool {
+        self.steps_done() >= self.config.steps
+    }
+
+    /// One load step; appends and returns its row.
+    pub fn step(&mut self) -> Result<StepRow, MultiscaleError> {
+        let step = self.solver.state.step;
+        let before = self.material.counters();
+        self.material.mark_load_step();
+        let report = self
+            .solver
+            .step(&self.load, &mut self.material)
+            .map_err(newton_err(step))?;
+        let after = self.material.counters();
+        let r = report.response;
+        let debond = self.material.debond_totals();
+        let row = StepRow {
+            step: self.solver.state.step,
+            eps1: r.eps1,
+            sigma1: r.sigma1,
+            sigma3: r.sigma3,
+            q: r.sigma1 - r.sigma3,
+            eps3: r.eps3,
+            eps_v: r.eps_v,
+            mean_porosity: self.material.mean_porosity(),
+            debond_step: debond.load_step,
+            debond_total: debond.total,
+            newton_iterations: report.iterations,
+            cuts: report.cuts,
+            cell_evaluations: after.cell_evaluations - before.cell_evaluations,
+            dem_steps: after.dem_steps - before.dem_steps,
+        };
+        self.rows.push(row);
+        self.last_report = Some(report);
+        Ok(row)
+    }
+}
+
+fn check_config(c: &BiaxialConfig) -> Result<(), MultiscaleError> {
+    let bad = |what: &'static str, reason: String| {
+        Err(MultiscaleError::InvalidParameter { what, reason })
+    };
+    if !(c.confining_pressure.is_finite() && c.confining_pressure >= 0.0) {
+        return bad(
+            "confining_pressure",
+            format!("{} must be ≥ 0 (Pa)", c.confining_pressure),
+        );
+    }
+    if !(c.strain_increment.is_finite() && c.strain_increment.abs() < 0.1) {
+        return bad(
+            "strain_increment",
+            format!(
+                "{} must be finite and below 0.1 per step",
+                c.strain_increment
+            ),
+        );
+    }
+    c.heterogeneity.validate()
+}
+
+/// Runs `config.steps` load steps of the coupled biaxial test from cells
+/// cloned from `template` (see the module docs); `on_step` sees every row as
+/// it is made. Returns the run (rows in `run.rows`).
+pub fn run_biaxial(
+    config: &BiaxialConfig,
+    template: &Rve,
+    mut on_step: impl FnMut(&StepRow, &BiaxialRun),
+) -> Result<BiaxialRun, MultiscaleError> {
+    let mut run = BiaxialRun::new(config.clone(), template)?;
+    while !run.finished() {
+        let row = run.step()?;
+        on_step(&row, &run);
+    }
+    Ok(run)
+}

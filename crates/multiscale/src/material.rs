@@ -1,0 +1,402 @@
+//! DEM cells as the FEM's batch material (SPEC §2): one periodic bonded-disk
+//! cell per Gauss point.
+//!
+//! Every Gauss point g holds its **committed** cell (the state of the last
+//! converged increment, in [`DemState`], plain data) and a **trial** cell
+//! (scratch). [`BatchMaterial::evaluate`] restores each trial cell from its
+//! committed one ([`Rve::restore_from`]: a copy into the existing buffers, no
+//! allocation after the first evaluation), applies the trial increment
+//! G = ∇Δu with [`Stepper::apply_increment`] (L = G/(n dt) over
+//! n = max(⌊steps_per_strain · max|G_ij|⌋, 2) steps) and returns
+//!
+//! - σ = −σ_DEM, the homogenised Cauchy stress ([`homogenize::stress`],
+//!   compression positive) turned to the FEM's tension-positive convention;
+//! - D = [`homogenize::tangent`], the contact-stiffness (affine) tangent,
+//!   already given for tension-positive stress: dσ_ij = D\[(2i+j, 2k+l)\] dG_kl.
+//!
+//! [`BatchMaterial::commit`] swaps trial and committed cells (no copy), adds
+//! sym G to the accumulated strain and starts a new debonding increment
+//! ([`Rve::mark_increment`]).
+//!
+//! Parallelism and determinism: the cells are solved with rayon, each worker
+//! thread using its own [`Stepper`] (thread-local scratch, which holds no
+//! state of any cell). A cell's result depends only on its committed state
+//! and its G, and is written to its own index, so the output is bitwise
+//! identical for any number of threads.
+
+use std::cell::RefCell;
+
+use dem::homogenize;
+use dem::{BondBreaks, Rve, Stepper};
+use fem::material::check_batch;
+use fem::{BatchMaterial, MaterialError, MaterialResponse};
+use nalgebra::Matrix2;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+thread_local! {
+    /// Per-thread DEM scratch; allocated once per worker thread.
+    static STEPPER: RefCell<Stepper> = RefCell::new(Stepper::new());
+}
+
+/// Symmetric part of a 2×2 matrix.
+fn sym(g: &Matrix2<f64>) -> Matrix2<f64> {
+    0.5 * (g + g.transpose())
+}
+
+/// Counters of the work done by the cells.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct WorkCounters {
+    /// Cell evaluations (one per Gauss point per material evaluation).
+    pub cell_evaluations: u64,
+    /// DEM steps over all cell evaluations.
+    pub dem_steps: u64,
+    /// Commits (converged increments, sub-steps included).
+    pub commits: u64,
+}
+
+/// The committed state of every Gauss point: everything a checkpoint of the
+/// material needs (plain data, serde).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DemState {
+    /// The committed cell of each Gauss point.
+    pub cells: Vec<Rve>,
+    /// Accumulated strain Σ sym(∇Δu) over the committed increments
+    /// (FEM convention, **tension positive**).
+    pub strain: Vec<Matrix2<f64>>,
+    /// ∇Δu of the last committed increment.
+    pub last_increment: Vec<Matrix2<f64>>,
+    /// DEM steps taken by the last committed increment.
+    pub last_steps: Vec<u64>,
+    /// Bonds broken in the last committed increment, by mode.
+    pub increment_breaks: Vec<BondBreaks>,
+    /// Cumulative breaks at the last [`DemMaterial::mark_load_step`].
+    pub load_step_mark: Vec<BondBreaks>,
+    /// Work counters.
+    pub counters: WorkCounters,
+}
+
+impl DemState {
+    /// The state of freshly prepared cells: zero strain, per-increment and
+    /// per-load-step debonding counts starting now.
+    pub fn new(mut cells: Vec<Rve>) -> Self {
+        let n = cells.len();
+        for c in &mut cells {
+            c.mark_increment();
+        }
+        let load_step_mark = cells.iter().map(|c| c.breaks).collect();
+        Self {
+            cells,
+            strain: vec![Matrix2::zeros(); n],
+            last_increment: vec![Matrix2::zeros(); n],
+            last_steps: vec![0; n],
+            increment_breaks: vec![BondBreaks::default(); n],
+            load_step_mark,
+            counters: WorkCounters::default(),
+        }
+    }
+
+    /// Number of Gauss points.
+    pub fn len(&self) -> usize {
+        self.cells.len()
+    }
+
+    /// True when there is no cell.
+    pub fn is_empty(&self) -> bool {
+        self.cells.is_empty()
+    }
+
+    /// Checks that every per-point array has one entry per cell.
+    pub fn check(&self) -> Result<(), String> {
+        let n = self.cells.len();
+        let lens = [
+            ("strain", self.strain.len()),
+            ("last_increment", self.last_increment.len()),
+            ("last_steps", self.last_steps.len()),
+            ("increment_breaks", self.increment_breaks.len()),
+            ("load_step_mark", self.load_step_mark.len()),
+        ];
+        for (name, l) in lens {
+            if l != n {
+                return Err(format!("{name} has {l} entries for {n} cells"));
+            }
+        }
+        for (g, c) in self.cells.iter().enumerate() {
+            c.check_consistency()
+                .map_err(|e| format!("cell {g}: {e}"))?;
+        }
+        Ok(())
+    }
+}
+
+/// Per-Gauss-point results for output. **Compression positive** (as every
+/// output of fe2dem).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GaussPointOutput {
+    /// Cauchy stress of the committed cell (Pa), compression positive.
+    pub stress: Matrix2<f64>,
+    /// Accumulated strain −Σ sym(∇Δu), compression positive.
+    pub strain: Matrix2<f64>,
+    /// Mean particle rotation θ̄ (rad, CCW positive, total).
+    pub mean_rotation: f64,
+    /// Area porosity 1 − Σπr²/A.
+    pub porosity: f64,
+    /// Force-carrying contacts.
+    pub contacts: usize,
+    /// Coordination number 2 N_c / N_p.
+    pub coordination: f64,
+    /// Fabric anisotropy F_a of the compressive contacts (paper Eqs. 7–10).
+    pub fabric_compressive: f64,
+    /// Fabric anisotropy F_a of the tensile contacts.
+    pub fabric_tensile: f64,
+    /// Bonds broken in the last committed increment, by mode.
+    pub debond_increment: BondBreaks,
+    /// Bonds broken since the last [`DemMaterial::mark_load_step`], by mode.
+    pub debond_load_step: BondBreaks,
+    /// Bonds broken since cementation, by mode.
+    pub debond_total: BondBreaks,
+    /// Normal bond strength C_n of the cell (Pa).
+    pub normal_cohesion: f64,
+    /// Shear bond strength C_t of the cell (Pa).
+    pub shear_cohesion: f64,
+    /// Unbalanced-force ratio of the committed cell.
+    pub unbalanced: f64,
+    /// DEM steps of the last committed increment.
+    pub dem_steps: u64,
+}
+
+/// Debonding summed over all Gauss points.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct DebondTotals {
+    /// In the last committed increment.
+    pub increment: BondBreaks,
+    /// Since the last [`DemMaterial::mark_load_step`].
+    pub load_step: BondBreaks,
+    /// Since cementation.
+    pub total: BondBreaks,
+}
+
+fn add(a: BondBreaks, b: BondBreaks) -> BondBreaks {
+    BondBreaks {
+        tension: a.tension + b.tension,
+        shear: a.shear + b.shear,
+    }
+}
+
+/// The DEM batch material: committed state plus trial scratch.
+#[derive(Debug)]
+pub struct DemMaterial {
+    state: DemState,
+    /// Trial cells (scratch; empty until the first evaluation).
+    trial: Vec<Rve>,
+    /// G of the last evaluation.
+    trial_grad: Vec<Matrix2<f64>>,
+    /// DEM steps of the last evaluation.
+    trial_steps: Vec<u64>,
+    /// Whether `trial` holds an evaluation not yet committed.
+    trial_ready: bool,
+}
+
+impl DemMaterial {
+    /// A material of the given committed cells (one per Gauss point, in the
+    /// mesh's Gauss order).
+    pub fn new(cells: Vec<Rve>) -> Self {
+        Self::from_state(DemState::new(cells))
+    }
+
+    /// `n` clones of `template` with bond strengths `strengths[g]` =
+    /// (C_n, C_t) (Pa) applied to every intact bond
+    /// ([`Rve::set_cohesion`]).
+    pub fn from_template(template: &Rve, strengths: &[[f64; 2]]) -> Self {
+        let cells = strengths
+            .iter()
+            .map(|&[cn, ct]| {
+                let mut c = template.clone();
+                c.set_cohesion(cn, ct);
+                c
+            })
+            .collect();
+        Self::new(cells)
+    }
+
+    /// Resume from a checkpointed state (check it with [`DemState::check`]).
+    pub fn from_state(state: DemState) -> Self {
+        let n = state.len();
+        Self {
+            state,
+            trial: Vec::new(),
+            trial_grad: vec![Matrix2::zeros(); n],
+            trial_steps: vec![0; n],
+            trial_ready: false,
+        }
+    }
+
+    /// The committed state (serialise it to checkpoint).
+    pub fn state(&self) -> &DemState {
+        &self.state
+    }
+
+    /// The committed state, consuming the material.
+    pub fn into_state(self) -> DemState {
+        self.state
+    }
+
+    /// The committed cell of Gauss point g.
+    pub fn cell(&self, g: usize) -> &Rve {
+        &self.state.cells[g]
+    }
+
+    /// Work counters.
+    pub fn counters(&self) -> WorkCounters {
+        self.state.counters
+    }
+
+    /// DEM steps of each cell in the last evaluation.
+    pub fn last_evaluation_steps(&self) -> &[u64] {
+        &self.trial_steps
+    }
+
+    /// Start counting the debonding of a new load step (the FEM may commit
+    /// several sub-steps per load step).
+    pub fn mark_load_step(&mut self) {
+        for (m, c) in self.state.load_step_mark.iter_mut().zip(&self.state.cells) {
+            *m = c.breaks;
+        }
+    }
+
+    /// Committed stress of every Gauss point, **compression positive**.
+    pub fn stresses(&self) -> Vec<Matrix2<f64>> {
+        self.state
+            .cells
+            .par_iter()
+            .map(homogenize::stress)
+            .collect()
+    }
+
+    /// Mean porosity of the committed cells.
+    pub fn mean_porosity(&self) -> f64 {
+        let n = self.state.len().max(1) as f64;
+        self.state
+            .cells
+            .iter()
+            .map(homogenize::porosity)
+            .sum::<f64>()
+            / n
+    }
+
+    /// Debonding summed over the Gauss points.
+    pub fn debond_totals(&self) -> DebondTotals {
+        let mut t = DebondTotals::default();
+        for (g, c) in self.state.cells.iter().enumerate() {
+            t.increment = add(t.increment, self.state.increment_breaks[g]);
+            t.load_step = add(t.load_step, c.breaks - self.state.load_step_mark[g]);
+            t.total = add(t.total, c.breaks);
+        }
+        t
+    }
+
+    /// Results of Gauss point g (committed state).
+    pub fn output(&self, g: usize) -> GaussPointOutput {
+        let s = &self.state;
+        let c = &s.cells[g];
+        let contacts = c.pairs.active().count();
+        let (fc, ft) = homogenize::fabrics(c);
+        GaussPointOutput {
+            stress: homogenize::stress(c),
+            strain: -s.strain[g],
+            mean_rotation: homogenize::mean_rotation(c),
+            porosity: homogenize::porosity(c),
+            contacts,
+            coordination: if c.is_empty() {
+                0.0
+            } else {
+                2.0 * contacts as f64 / c.len() as f64
+            },
+            fabric_compressive: fc.anisotropy,
+            fabric_tensile: ft.anisotropy,
+            debond_increment: s.increment_breaks[g],
+            debond_load_step: c.breaks - s.load_step_mark[g],
+            debond_total: c.breaks,
+            normal_cohesion: c.material.normal_cohesion,
+            shear_cohesion: c.material.shear_cohesion,
+            unbalanced: homogenize::unbalanced_ratio(c),
+            dem_steps: s.last_steps[g],
+        }
+    }
+
+    /// Results of every Gauss point, in Gauss order (computed in parallel).
+    pub fn outputs(&self) -> Vec<GaussPointOutput> {
+        (0..self.state.len())
+            .into_par_iter()
+            .map(|g| self.output(g))
+            .collect()
+    }
+}
+
+impl BatchMaterial for DemMaterial {
+    fn len(&self) -> usize {
+        self.state.len()
+    }
+
+    fn evaluate(
+        &mut self,
+        grad_du: &[Matrix2<f64>],
+        out: &mut [MaterialResponse],
+    ) -> Result<(), MaterialError> {
+        let n = self.state.len();
+        check_batch(n, grad_du, out)?;
+        self.trial_ready = false;
+        if self.trial.len() != n {
+            // First evaluation: allocate the trial cells once.
+            self.trial = self.state.cells.clone();
+        }
+        let committed = &self.state.cells[..];
+        self.trial
+            .par_iter_mut()
+            .zip(self.trial_steps.par_iter_mut())
+            .zip(out.par_iter_mut())
+            .enumerate()
+            .for_each(|(g, ((trial, steps), out))| {
+                trial.restore_from(&committed[g]);
+                *steps = STEPPER.with_borrow_mut(|st| st.apply_increment(trial, &grad_du[g]));
+                *out = MaterialResponse {
+                    stress: -homogenize::stress(trial),
+                    tangent: homogenize::tangent(trial),
+                };
+            });
+        self.trial_grad.copy_from_slice(grad_du);
+        let c = &mut self.state.counters;
+        c.cell_evaluations += n as u64;
+        c.dem_steps += self.trial_steps.iter().sum::<u64>();
+        if let Some((g, what)) = out
+            .iter()
+            .enumerate()
+            .find_map(|(g, r)| r.non_finite_part().map(|w| (g, w)))
+        {
+            return Err(MaterialError::NonFinite {
+                gauss_point: g,
+                what,
+            });
+        }
+        self.trial_ready = true;
+        Ok(())
+    }
+
+    fn commit(&mut self) {
+        if !self.trial_ready {
+            return;
+        }
+        self.trial_ready = false;
+        std::mem::swap(&mut self.trial, &mut self.state.cells);
+        let s = &mut self.state;
+        for g in 0..s.cells.len() {
+            let grad = self.trial_grad[g];
+            s.strain[g] += sym(&grad);
+            s.last_increment[g] = grad;
+            s.last_steps[g] = self.trial_steps[g];
+            s.increment_breaks[g] = s.cells[g].breaks_in_increment();
+            s.cells[g].mark_increment();
+        }
+        s.counters.commits += 1;
+    }
+}
