@@ -84,7 +84,11 @@ impl SparsePattern {
             }
         }
         let symbolic = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
-        Self { symbolic, diag, element_map }
+        Self {
+            symbolic,
+            diag,
+            element_map,
+        }
     }
 
     /// Matrix order (number of dofs).
@@ -241,9 +245,11 @@ pub fn assemble_internal(
             for n in 0..q8::NODES {
                 for i in 0..2 {
                     for c in 0..4 {
-                        t[n][i][c] = w * (dn[n][0] * d[(flat(i, 0), c)] + dn[n][1] * d[(flat(i, 1), c)]);
+                        t[n][i][c] =
+                            w * (dn[n][0] * d[(flat(i, 0), c)] + dn[n][1] * d[(flat(i, 1), c)]);
                     }
-                    f_int[dofs[2 * n + i]] += w * (sigma[(i, 0)] * dn[n][0] + sigma[(i, 1)] * dn[n][1]);
+                    f_int[dofs[2 * n + i]] +=
+                        w * (sigma[(i, 0)] * dn[n][0] + sigma[(i, 1)] * dn[n][1]);
                 }
             }
             for n in 0..q8::NODES {
@@ -258,7 +264,8 @@ pub fn assemble_internal(
                 }
             }
         }
-        let map = &pattern.element_map[e * ELEMENT_DOFS * ELEMENT_DOFS..(e + 1) * ELEMENT_DOFS * ELEMENT_DOFS];
+        let map = &pattern.element_map
+            [e * ELEMENT_DOFS * ELEMENT_DOFS..(e + 1) * ELEMENT_DOFS * ELEMENT_DOFS];
         for r in 0..ELEMENT_DOFS {
             for c in 0..ELEMENT_DOFS {
                 values[map[r * ELEMENT_DOFS + c]] += ke[r][c];
@@ -279,8 +286,12 @@ pub fn add_follower_pressure(
     f_ext: &mut [f64],
     tangent: Option<(&SparsePattern, &mut [f64])>,
 ) {
-    let x: [[f64; 2]; 3] =
-        std::array::from_fn(|a| [coords[edge[a]][0] + du[2 * edge[a]], coords[edge[a]][1] + du[2 * edge[a] + 1]]);
+    let x: [[f64; 2]; 3] = std::array::from_fn(|a| {
+        [
+            coords[edge[a]][0] + du[2 * edge[a]],
+            coords[edge[a]][1] + du[2 * edge[a] + 1],
+        ]
+    });
     // m[a][b] = Σ_q w Nₐ N′_b
     let mut m = [[0.0; 3]; 3];
     for &(s, w) in &GAUSS_1D_2 {
@@ -359,7 +370,14 @@ mod tests {
         let p = 3.0;
         let mut values = vec![0.0; pattern.nnz()];
         let mut f = vec![0.0; n];
-        add_follower_pressure(&edge, p, mesh.coordinates(), &du, &mut f, Some((&pattern, &mut values)));
+        add_follower_pressure(
+            &edge,
+            p,
+            mesh.coordinates(),
+            &du,
+            &mut f,
+            Some((&pattern, &mut values)),
+        );
         let h = 1e-6;
         for j in 0..n {
             let (mut up, mut um) = (du.clone(), du.clone());

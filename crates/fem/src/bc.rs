@@ -126,9 +126,17 @@ fn bottom_support(mesh: &Mesh) -> Vec<Dirichlet> {
         .bottom
         .nodes
         .iter()
-        .map(|&node| Dirichlet { node, component: 1, increment: 0.0 })
+        .map(|&node| Dirichlet {
+            node,
+            component: 1,
+            increment: 0.0,
+        })
         .collect();
-    d.push(Dirichlet { node: b.bottom_centre, component: 0, increment: 0.0 });
+    d.push(Dirichlet {
+        node: b.bottom_centre,
+        component: 0,
+        increment: 0.0,
+    });
     d
 }
 
@@ -148,9 +156,18 @@ impl LoadStep {
             .edges
             .iter()
             .chain(bd.right.edges.iter())
-            .map(|&edge| EdgePressure { edge, start: p, end: p })
+            .map(|&edge| EdgePressure {
+                edge,
+                start: p,
+                end: p,
+            })
             .collect();
-        Self { dirichlet, pressures, nodal_forces: None, kind: LoadKind::Biaxial(*b) }
+        Self {
+            dirichlet,
+            pressures,
+            nodal_forces: None,
+            kind: LoadKind::Biaxial(*b),
+        }
     }
 
     /// The hydrostatic step: pressure on left, right and top, bottom
@@ -163,14 +180,28 @@ impl LoadStep {
             .iter()
             .chain(bd.right.edges.iter())
             .chain(bd.top.edges.iter())
-            .map(|&edge| EdgePressure { edge, start: h.pressure_start, end: h.pressure_end })
+            .map(|&edge| EdgePressure {
+                edge,
+                start: h.pressure_start,
+                end: h.pressure_end,
+            })
             .collect();
-        Self { dirichlet: bottom_support(mesh), pressures, nodal_forces: None, kind: LoadKind::Hydrostatic(*h) }
+        Self {
+            dirichlet: bottom_support(mesh),
+            pressures,
+            nodal_forces: None,
+            kind: LoadKind::Hydrostatic(*h),
+        }
     }
 
     /// A step with only Dirichlet conditions.
     pub fn displacement(dirichlet: Vec<Dirichlet>) -> Self {
-        Self { dirichlet, pressures: Vec::new(), nodal_forces: None, kind: LoadKind::Custom }
+        Self {
+            dirichlet,
+            pressures: Vec::new(),
+            nodal_forces: None,
+            kind: LoadKind::Custom,
+        }
     }
 
     /// Checks indices and finiteness against the mesh.
@@ -179,20 +210,32 @@ impl LoadStep {
         let mut seen = vec![false; mesh.n_dofs()];
         for d in &self.dirichlet {
             if d.node >= mesh.n_nodes() || d.component > 1 {
-                return bad(format!("Dirichlet condition on node {} component {} is outside the mesh", d.node, d.component));
+                return bad(format!(
+                    "Dirichlet condition on node {} component {} is outside the mesh",
+                    d.node, d.component
+                ));
             }
             if !d.increment.is_finite() {
-                return bad(format!("non-finite increment on node {} component {}", d.node, d.component));
+                return bad(format!(
+                    "non-finite increment on node {} component {}",
+                    d.node, d.component
+                ));
             }
             let dof = 2 * d.node + d.component;
             if seen[dof] {
-                return bad(format!("node {} component {} is prescribed twice", d.node, d.component));
+                return bad(format!(
+                    "node {} component {} is prescribed twice",
+                    d.node, d.component
+                ));
             }
             seen[dof] = true;
         }
         for p in &self.pressures {
             if let Some(&n) = p.edge.iter().find(|&&n| n >= mesh.n_nodes()) {
-                return bad(format!("pressure edge {:?} has node {n} outside the mesh", p.edge));
+                return bad(format!(
+                    "pressure edge {:?} has node {n} outside the mesh",
+                    p.edge
+                ));
             }
             if !(p.start.is_finite() && p.end.is_finite()) {
                 return bad(format!("non-finite pressure on edge {:?}", p.edge));
@@ -201,10 +244,18 @@ impl LoadStep {
         if let Some(f) = &self.nodal_forces {
             for v in [&f.start, &f.end] {
                 if v.len() != mesh.n_dofs() {
-                    return bad(format!("nodal forces have length {}, the mesh has {} dofs", v.len(), mesh.n_dofs()));
+                    return bad(format!(
+                        "nodal forces have length {}, the mesh has {} dofs",
+                        v.len(),
+                        mesh.n_dofs()
+                    ));
                 }
                 if let Some(k) = v.iter().position(|x| !x.is_finite()) {
-                    return bad(format!("non-finite nodal force on node {} component {}", k / 2, k % 2));
+                    return bad(format!(
+                        "non-finite nodal force on node {} component {}",
+                        k / 2,
+                        k % 2
+                    ));
                 }
             }
         }
@@ -261,7 +312,13 @@ pub fn check_rigid_modes(mesh: &Mesh, constrained: &[bool]) -> Result<(), Newton
 /// K δu = rhs: moves K_fc δu_c to the right-hand side, then replaces the
 /// constrained rows and columns by identity rows/columns (the pattern is
 /// kept, so the symbolic factorisation stays valid).
-pub fn apply_dirichlet(pattern: &SparsePattern, values: &mut [f64], rhs: &mut [f64], constrained: &[bool], delta: &[f64]) {
+pub fn apply_dirichlet(
+    pattern: &SparsePattern,
+    values: &mut [f64],
+    rhs: &mut [f64],
+    constrained: &[bool],
+    delta: &[f64],
+) {
     let (cp, ri) = (pattern.col_ptr(), pattern.row_idx());
     for c in 0..pattern.n() {
         if constrained[c] {

@@ -55,12 +55,18 @@ pub fn bench_newton_iteration(nx: usize, ny: usize, repeats: usize) -> BenchFemR
     let t0 = std::time::Instant::now();
     let mut sc = Scratch::new(&mesh).expect("benchmark pattern");
     let symbolic_ms = t0.elapsed().as_secs_f64() * 1e3;
-    let resp = MaterialResponse { stress: Matrix2::identity() * -sigma3, tangent: plane_strain_stiffness(1e9, 0.25) };
+    let resp = MaterialResponse {
+        stress: Matrix2::identity() * -sigma3,
+        tangent: plane_strain_stiffness(1e9, 0.25),
+    };
     sc.responses.fill(resp);
-    sc.prepare(&mesh, &load, 0.0, 1.0).expect("benchmark mesh is valid");
+    sc.prepare(&mesh, &load, 0.0, 1.0)
+        .expect("benchmark mesh is valid");
     let (mut a, mut f, mut s, mut t) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for _ in 0..repeats.max(1) {
-        let times = sc.timed_iteration(&mesh, &load).expect("benchmark system is regular");
+        let times = sc
+            .timed_iteration(&mesh, &load)
+            .expect("benchmark system is regular");
         a.push(times.assemble_ms);
         f.push(times.factorise_ms);
         s.push(times.solve_ms);

@@ -134,7 +134,9 @@ pub enum NewtonError {
     Material(MaterialError),
     /// A free degree of freedom has no stiffness at all (zero or non-finite
     /// diagonal of the tangent).
-    #[error("singular tangent: node {node}, component {component} has diagonal stiffness {value:e}")]
+    #[error(
+        "singular tangent: node {node}, component {component} has diagonal stiffness {value:e}"
+    )]
     SingularDof {
         /// Node.
         node: usize,

@@ -29,5 +29,7 @@ pub use error::{MeshError, NewtonError, RigidMode, StepFailure};
 pub use material::{BatchMaterial, MaterialError, MaterialResponse};
 pub use materials::linear_elastic::LinearElastic;
 pub use mesh::Mesh;
-pub use newton::{Criterion, FemState, GlobalResponse, IterationRecord, NewtonSettings, Solver, StepReport};
+pub use newton::{
+    Criterion, FemState, GlobalResponse, IterationRecord, NewtonSettings, Solver, StepReport,
+};
 pub use quadrature::QuadratureRule;

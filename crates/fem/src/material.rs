@@ -12,6 +12,7 @@
 //!   dσᵢⱼ = D\[(2i+j, 2k+l)\] dGₖₗ. D may be unsymmetric.
 
 use nalgebra::{Matrix2, Matrix4};
+use serde::{Deserialize, Serialize};
 
 /// Flattened index a = 2i + j of the tensor component (i, j).
 #[inline]
@@ -20,7 +21,7 @@ pub const fn flat(i: usize, j: usize) -> usize {
 }
 
 /// Response of one Gauss point. FEM convention: tension positive.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MaterialResponse {
     /// Cauchy stress σ (symmetric up to the material's accuracy).
     pub stress: Matrix2<f64>,
@@ -78,7 +79,7 @@ pub enum MaterialError {
         what: &'static str,
     },
     /// The batch sizes do not match.
-    #[error("material serves {expected} Gauss points but was given {got}")]
+    #[error("batch size mismatch: {expected} Gauss points expected, {got} given")]
     BatchSize {
         /// What the material serves.
         expected: usize,
@@ -112,12 +113,22 @@ pub trait BatchMaterial {
 }
 
 /// Checks that the batch sizes agree.
-pub fn check_batch(expected: usize, grad_du: &[Matrix2<f64>], out: &[MaterialResponse]) -> Result<(), MaterialError> {
+pub fn check_batch(
+    expected: usize,
+    grad_du: &[Matrix2<f64>],
+    out: &[MaterialResponse],
+) -> Result<(), MaterialError> {
     if grad_du.len() != expected {
-        return Err(MaterialError::BatchSize { expected, got: grad_du.len() });
+        return Err(MaterialError::BatchSize {
+            expected,
+            got: grad_du.len(),
+        });
     }
     if out.len() != expected {
-        return Err(MaterialError::BatchSize { expected, got: out.len() });
+        return Err(MaterialError::BatchSize {
+            expected,
+            got: out.len(),
+        });
     }
     Ok(())
 }

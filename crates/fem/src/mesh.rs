@@ -87,7 +87,10 @@ impl Mesh {
                     continue;
                 }
                 id[j * gx + i] = reference.len();
-                reference.push([lx * i as f64 / (2 * nx) as f64, ly * j as f64 / (2 * ny) as f64]);
+                reference.push([
+                    lx * i as f64 / (2 * nx) as f64,
+                    ly * j as f64 / (2 * ny) as f64,
+                ]);
             }
         }
         let node = |i: usize, j: usize| id[j * gx + i];
@@ -253,7 +256,10 @@ impl Mesh {
     /// for building distorted meshes before any load step.
     pub fn set_node(&mut self, node: usize, x: [f64; 2]) -> Result<(), MeshError> {
         if node >= self.n_nodes() {
-            return Err(MeshError::NoSuchNode { node, nodes: self.n_nodes() });
+            return Err(MeshError::NoSuchNode {
+                node,
+                nodes: self.n_nodes(),
+            });
         }
         if !(x[0].is_finite() && x[1].is_finite()) {
             return Err(MeshError::NonFiniteCoordinate { node, x });

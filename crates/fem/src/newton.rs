@@ -24,7 +24,9 @@
 //! inverts a Gauss point, or at which the material reports
 //! [`MaterialError::Failed`] is abandoned (the material restarts from its
 //! committed state) and retried with half the size; after each converged
-//! sub-step the size doubles again (grow back), up to the whole step. The
+//! sub-step of the full current size the size doubles again (grow back),
+//! up to the whole step; the size reached is kept in the state for the
+//! next step. The
 //! size is 2^−level, and a level above `max_cuts` is a clear failure
 //! ([`NewtonError::StepFailed`]). Non-finite material output is not cured
 //! by cutting: it stops the run with the Gauss point named.
@@ -43,7 +45,9 @@ use faer::{Conj, MatMut, Par};
 use nalgebra::Matrix2;
 use serde::{Deserialize, Serialize};
 
-use crate::assembly::{Geometry, SparsePattern, add_follower_pressure, assemble_internal, displacement_gradients};
+use crate::assembly::{
+    Geometry, SparsePattern, add_follower_pressure, assemble_internal, displacement_gradients,
+};
 use crate::bc::{LoadKind, LoadStep, apply_dirichlet, check_rigid_modes};
 use crate::error::{NewtonError, StepFailure};
 use crate::material::{BatchMaterial, MaterialError, MaterialResponse};
@@ -83,7 +87,10 @@ impl Criterion {
         match *self {
             Criterion::Displacement { tol } => displacement_ratio < tol,
             Criterion::Force { tol } => force_ratio < tol,
-            Criterion::Both { displacement, force } => displacement_ratio < displacement && force_ratio < force,
+            Criterion::Both {
+                displacement,
+                force,
+            } => displacement_ratio < displacement && force_ratio < force,
         }
     }
 }
@@ -131,13 +138,25 @@ pub struct FemState {
     /// Sub-step size the next step starts with is 2^−substep_level
     /// (remembered so that a restart takes the same sub-steps).
     pub substep_level: u32,
+    /// Stress and tangent of every Gauss point from the material's last
+    /// converged evaluation: the predictor of the next step uses them.
+    /// Kept in the state so that a resumed run takes bitwise the same
+    /// iterations; `None` before the first step (the driver then evaluates
+    /// the material at ∇Δu = 0).
+    pub converged_response: Option<Vec<MaterialResponse>>,
 }
 
 impl FemState {
     /// The initial state of a mesh.
     pub fn new(mesh: Mesh) -> Self {
         let n = mesh.n_dofs();
-        Self { mesh, displacement: vec![0.0; n], step: 0, substep_level: 0 }
+        Self {
+            mesh,
+            displacement: vec![0.0; n],
+            step: 0,
+            substep_level: 0,
+            converged_response: None,
+        }
     }
 }
 
@@ -219,13 +238,18 @@ impl std::fmt::Display for StepReport {
             "load step {}: {} iterations, {} cuts; eps1 = {:.6e}, sigma1 = {:.6e}, sigma3 = {:.6e}, eps3 = {:.6e}, eps_v = {:.6e}",
             self.step, self.iterations, self.cuts, r.eps1, r.sigma1, r.sigma3, r.eps3, r.eps_v
         )?;
-        let table = |f: &mut std::fmt::Formatter<'_>, rows: &[IterationRecord]| -> std::fmt::Result {
-            writeln!(f, "    iter   |du|/|Du|      |R|/|f|")?;
-            for row in rows {
-                writeln!(f, "    {:4}   {:.4e}   {:.4e}", row.iteration, row.displacement_ratio, row.force_ratio)?;
-            }
-            Ok(())
-        };
+        let table =
+            |f: &mut std::fmt::Formatter<'_>, rows: &[IterationRecord]| -> std::fmt::Result {
+                writeln!(f, "    iter   |du|/|Du|      |R|/|f|")?;
+                for row in rows {
+                    writeln!(
+                        f,
+                        "    {:4}   {:.4e}   {:.4e}",
+                        row.iteration, row.displacement_ratio, row.force_ratio
+                    )?;
+                }
+                Ok(())
+            };
         for a in &self.failures {
             writeln!(f, "  abandoned [{:.6}, {:.6}]: {}", a.from, a.to, a.reason)?;
             table(f, &a.iterations)?;
@@ -263,10 +287,6 @@ pub(crate) struct Scratch {
     prescribed: Vec<f64>,
     grads: Vec<Matrix2<f64>>,
     pub responses: Vec<MaterialResponse>,
-    /// Stress/tangent of the last converged state (predictor), derived from
-    /// the material, so not state: recomputed by an evaluation at G = 0 when
-    /// missing.
-    converged: Option<Vec<MaterialResponse>>,
 }
 
 fn norm(v: &[f64]) -> f64 {
@@ -288,12 +308,18 @@ impl From<NewtonError> for Attempt {
 impl Scratch {
     pub fn new(mesh: &Mesh) -> Result<Self, NewtonError> {
         let pattern = SparsePattern::new(mesh);
-        let symbolic = factorize_symbolic_lu(pattern.symbolic(), Default::default())
-            .map_err(|e| NewtonError::Singular { detail: format!("symbolic LU failed: {e:?}") })?;
+        let symbolic =
+            factorize_symbolic_lu(pattern.symbolic(), Default::default()).map_err(|e| {
+                NewtonError::Singular {
+                    detail: format!("symbolic LU failed: {e:?}"),
+                }
+            })?;
         let lu_req = symbolic.factorize_numeric_lu_scratch::<f64>(Par::Seq, Default::default());
         let solve_req = symbolic.solve_in_place_scratch::<f64>(1, Par::Seq);
         let alloc = |r| {
-            MemBuffer::try_new(r).map_err(|_| NewtonError::Singular { detail: "out of memory for the LU workspace".into() })
+            MemBuffer::try_new(r).map_err(|_| NewtonError::Singular {
+                detail: "out of memory for the LU workspace".into(),
+            })
         };
         let n = mesh.n_dofs();
         let ng = mesh.n_gauss_points();
@@ -313,13 +339,18 @@ impl Scratch {
             prescribed: vec![0.0; n],
             grads: vec![Matrix2::zeros(); ng],
             responses: vec![MaterialResponse::zeros(); ng],
-            converged: None,
         })
     }
 
     /// Constrained mask and prescribed increments of the sub-step, geometry
     /// of the converged configuration.
-    pub fn prepare(&mut self, mesh: &Mesh, load: &LoadStep, s0: f64, s1: f64) -> Result<(), NewtonError> {
+    pub fn prepare(
+        &mut self,
+        mesh: &Mesh,
+        load: &LoadStep,
+        s0: f64,
+        s1: f64,
+    ) -> Result<(), NewtonError> {
         self.constrained.fill(false);
         self.prescribed.fill(0.0);
         for d in &load.dirichlet {
@@ -334,17 +365,35 @@ impl Scratch {
 
     /// K_t, f_int and f_ext at the current Δu with `self.responses`.
     pub fn assemble(&mut self, mesh: &Mesh, load: &LoadStep, s1: f64, load_stiffness: bool) {
-        assemble_internal(mesh, &self.geom, &self.pattern, &self.responses, &mut self.values, &mut self.f_int);
+        assemble_internal(
+            mesh,
+            &self.geom,
+            &self.pattern,
+            &self.responses,
+            &mut self.values,
+            &mut self.f_int,
+        );
         self.f_ext.fill(0.0);
         if let Some(nf) = &load.nodal_forces {
-            for (f, (a, b)) in self.f_ext.iter_mut().zip(nf.start.iter().zip(nf.end.iter())) {
+            for (f, (a, b)) in self
+                .f_ext
+                .iter_mut()
+                .zip(nf.start.iter().zip(nf.end.iter()))
+            {
                 *f = a + s1 * (b - a);
             }
         }
         for p in &load.pressures {
             let pressure = p.start + s1 * (p.end - p.start);
             let tangent = load_stiffness.then_some((&self.pattern, &mut self.values[..]));
-            add_follower_pressure(&p.edge, pressure, mesh.coordinates(), &self.du, &mut self.f_ext, tangent);
+            add_follower_pressure(
+                &p.edge,
+                pressure,
+                mesh.coordinates(),
+                &self.du,
+                &mut self.f_ext,
+                tangent,
+            );
         }
     }
 
@@ -378,7 +427,11 @@ impl Scratch {
         for i in 0..n {
             let v = self.values[self.pattern.diag(i)];
             if !self.constrained[i] && (!v.is_finite() || v.abs() <= 1e-13 * max_diag) {
-                return Err(NewtonError::SingularDof { node: i / 2, component: i % 2, value: v });
+                return Err(NewtonError::SingularDof {
+                    node: i / 2,
+                    component: i % 2,
+                    value: v,
+                });
             }
         }
         for i in 0..n {
@@ -391,7 +444,13 @@ impl Scratch {
                 self.prescribed[i] -= self.du[i];
             }
         }
-        apply_dirichlet(&self.pattern, &mut self.values, &mut self.rhs, &self.constrained, &self.prescribed);
+        apply_dirichlet(
+            &self.pattern,
+            &mut self.values,
+            &mut self.rhs,
+            &self.constrained,
+            &self.prescribed,
+        );
         for i in 0..n {
             if self.constrained[i] {
                 self.prescribed[i] += self.du[i];
@@ -399,8 +458,16 @@ impl Scratch {
         }
         let a = SparseColMatRef::new(self.pattern.symbolic(), &self.values);
         self.symbolic
-            .factorize_numeric_lu(&mut self.numeric, a, Par::Seq, MemStack::new(&mut self.lu_mem), Default::default())
-            .map_err(|e| NewtonError::Singular { detail: format!("LU factorisation failed: {e:?}") })?;
+            .factorize_numeric_lu(
+                &mut self.numeric,
+                a,
+                Par::Seq,
+                MemStack::new(&mut self.lu_mem),
+                Default::default(),
+            )
+            .map_err(|e| NewtonError::Singular {
+                detail: format!("LU factorisation failed: {e:?}"),
+            })?;
         Ok(())
     }
 
@@ -412,14 +479,22 @@ impl Scratch {
         lu.solve_in_place_with_conj(Conj::No, rhs, Par::Seq, MemStack::new(&mut self.solve_mem));
         if let Some(i) = self.rhs.iter().position(|v| !v.is_finite()) {
             return Err(NewtonError::Singular {
-                detail: format!("non-finite correction at node {}, component {} (numerically singular tangent)", i / 2, i % 2),
+                detail: format!(
+                    "non-finite correction at node {}, component {} (numerically singular tangent)",
+                    i / 2,
+                    i % 2
+                ),
             });
         }
         Ok(())
     }
 
     /// Timed assemble + factorise + solve (for the benchmark).
-    pub fn timed_iteration(&mut self, mesh: &Mesh, load: &LoadStep) -> Result<IterationTimes, NewtonError> {
+    pub fn timed_iteration(
+        &mut self,
+        mesh: &Mesh,
+        load: &LoadStep,
+    ) -> Result<IterationTimes, NewtonError> {
         let t0 = std::time::Instant::now();
         self.assemble(mesh, load, 1.0, true);
         let t1 = std::time::Instant::now();
@@ -428,7 +503,11 @@ impl Scratch {
         self.solve()?;
         let t3 = std::time::Instant::now();
         let ms = |a: std::time::Instant, b: std::time::Instant| (b - a).as_secs_f64() * 1e3;
-        Ok(IterationTimes { assemble_ms: ms(t0, t1), factorise_ms: ms(t1, t2), solve_ms: ms(t2, t3) })
+        Ok(IterationTimes {
+            assemble_ms: ms(t0, t1),
+            factorise_ms: ms(t1, t2),
+            solve_ms: ms(t2, t3),
+        })
     }
 
     /// Evaluates the material at the current Δu into `self.responses`,
@@ -437,9 +516,16 @@ impl Scratch {
         displacement_gradients(mesh, &self.geom, &self.du, &mut self.grads);
         for (g, grad) in self.grads.iter().enumerate() {
             let det = (Matrix2::identity() + grad).determinant();
-            if !(det > 0.0) {
+            if det.is_nan() || det <= 0.0 {
                 let (element, _) = mesh.gauss_location(g);
-                return Err(Attempt::Retry(StepFailure::Inverted { gauss_point: g, element, det }, Vec::new()));
+                return Err(Attempt::Retry(
+                    StepFailure::Inverted {
+                        gauss_point: g,
+                        element,
+                        det,
+                    },
+                    Vec::new(),
+                ));
             }
         }
         evaluate_checked(mesh, mat, &self.grads, &mut self.responses)
@@ -456,12 +542,21 @@ fn evaluate_checked<M: BatchMaterial>(
 ) -> Result<(), Attempt> {
     let non_finite = |g: usize, what: &'static str| {
         let (element, local) = mesh.gauss_location(g);
-        Attempt::Fatal(NewtonError::NonFiniteMaterial { gauss_point: g, element, local, what })
+        Attempt::Fatal(NewtonError::NonFiniteMaterial {
+            gauss_point: g,
+            element,
+            local,
+            what,
+        })
     };
     match mat.evaluate(grads, out) {
         Ok(()) => {}
-        Err(e @ MaterialError::Failed { .. }) => return Err(Attempt::Retry(StepFailure::Material(e), Vec::new())),
-        Err(MaterialError::NonFinite { gauss_point, what }) => return Err(non_finite(gauss_point, what)),
+        Err(e @ MaterialError::Failed { .. }) => {
+            return Err(Attempt::Retry(StepFailure::Material(e), Vec::new()));
+        }
+        Err(MaterialError::NonFinite { gauss_point, what }) => {
+            return Err(non_finite(gauss_point, what));
+        }
         Err(e) => return Err(Attempt::Fatal(NewtonError::Material(e))),
     }
     for (g, r) in out.iter().enumerate() {
@@ -488,11 +583,17 @@ impl Solver {
         Self::from_state(FemState::new(mesh), settings)
     }
 
-    /// A solver resuming from a checkpointed state. The first step
-    /// re-evaluates the material at G = 0 to get the converged stress and
-    /// tangent for its predictor.
+    /// A solver resuming from a checkpointed state.
     pub fn from_state(state: FemState, settings: NewtonSettings) -> Result<Self, NewtonError> {
         state.mesh.check()?;
+        if let Some(c) = &state.converged_response
+            && c.len() != state.mesh.n_gauss_points()
+        {
+            return Err(NewtonError::Material(MaterialError::BatchSize {
+                expected: state.mesh.n_gauss_points(),
+                got: c.len(),
+            }));
+        }
         if state.displacement.len() != state.mesh.n_dofs() {
             return Err(NewtonError::InvalidLoad {
                 reason: format!(
@@ -503,7 +604,11 @@ impl Solver {
             });
         }
         let scratch = Scratch::new(&state.mesh)?;
-        Ok(Self { state, settings, scratch })
+        Ok(Self {
+            state,
+            settings,
+            scratch,
+        })
     }
 
     /// The settings.
@@ -524,13 +629,13 @@ impl Solver {
     /// Forgets the cached converged material response (call after swapping
     /// or editing the material outside [`Solver::step`]).
     pub fn invalidate_material_cache(&mut self) {
-        self.scratch.converged = None;
+        self.state.converged_response = None;
     }
 
     /// Stress and tangent of every Gauss point at the last converged state
     /// (None before the first step).
     pub fn converged_responses(&self) -> Option<&[MaterialResponse]> {
-        self.scratch.converged.as_deref()
+        self.state.converged_response.as_deref()
     }
 
     /// Internal force of the last assembly (dof-indexed).
@@ -544,7 +649,11 @@ impl Solver {
     }
 
     /// Advances the state by one load step, cutting it as needed.
-    pub fn step<M: BatchMaterial>(&mut self, load: &LoadStep, mat: &mut M) -> Result<StepReport, NewtonError> {
+    pub fn step<M: BatchMaterial>(
+        &mut self,
+        load: &LoadStep,
+        mat: &mut M,
+    ) -> Result<StepReport, NewtonError> {
         let mesh = &self.state.mesh;
         load.validate(mesh)?;
         if mat.len() != mesh.n_gauss_points() {
@@ -558,16 +667,22 @@ impl Solver {
             constrained[2 * d.node + d.component] = true;
         }
         check_rigid_modes(mesh, &constrained)?;
-        if self.scratch.converged.is_none() {
+        if self.state.converged_response.is_none() {
             self.scratch.grads.fill(Matrix2::zeros());
             match evaluate_checked(mesh, mat, &self.scratch.grads, &mut self.scratch.responses) {
                 Ok(()) => {}
                 Err(Attempt::Fatal(e)) => return Err(e),
                 Err(Attempt::Retry(reason, _)) => {
-                    return Err(NewtonError::StepFailed { step: self.state.step, cuts: 0, fraction: 0.0, at: 0.0, last: reason });
+                    return Err(NewtonError::StepFailed {
+                        step: self.state.step,
+                        cuts: 0,
+                        fraction: 0.0,
+                        at: 0.0,
+                        last: reason,
+                    });
                 }
             }
-            self.scratch.converged = Some(self.scratch.responses.clone());
+            self.state.converged_response = Some(self.scratch.responses.clone());
         }
 
         let step = self.state.step;
@@ -582,22 +697,37 @@ impl Solver {
         let mut level = self.state.substep_level.min(self.settings.max_cuts as u32);
         let mut s = 0.0_f64;
         while s < 1.0 {
-            let to = (s + 0.5_f64.powi(level as i32)).min(1.0);
+            let size = 0.5_f64.powi(level as i32);
+            let to = (s + size).min(1.0);
             match self.attempt(load, s, to, mat) {
                 Ok(rows) => {
                     report.iterations += rows.len();
                     self.commit(mat);
-                    report.substeps.push(SubStep { from: s, to, iterations: rows });
+                    report.substeps.push(SubStep {
+                        from: s,
+                        to,
+                        iterations: rows,
+                    });
+                    // Grow back only after a sub-step of the full current
+                    // size (not one truncated by the end of the step).
+                    let full = to - s == size;
                     s = to;
-                    if self.settings.grow_back && level > 0 {
+                    if self.settings.grow_back && level > 0 && full {
                         level -= 1;
                     }
                 }
                 Err(Attempt::Retry(reason, rows)) => {
                     report.iterations += rows.len();
                     report.cuts += 1;
-                    tracing::warn!("load step {step}: sub-step [{s:.6}, {to:.6}] abandoned: {reason}");
-                    report.failures.push(FailedAttempt { from: s, to, reason: reason.clone(), iterations: rows });
+                    tracing::warn!(
+                        "load step {step}: sub-step [{s:.6}, {to:.6}] abandoned: {reason}"
+                    );
+                    report.failures.push(FailedAttempt {
+                        from: s,
+                        to,
+                        reason: reason.clone(),
+                        iterations: rows,
+                    });
                     level += 1;
                     if level as usize > self.settings.max_cuts {
                         return Err(NewtonError::StepFailed {
@@ -621,12 +751,18 @@ impl Solver {
 
     /// One attempt at the sub-step [s0, s1]; on success Δu is left in the
     /// scratch, uncommitted.
-    fn attempt<M: BatchMaterial>(&mut self, load: &LoadStep, s0: f64, s1: f64, mat: &mut M) -> Result<Vec<IterationRecord>, Attempt> {
+    fn attempt<M: BatchMaterial>(
+        &mut self,
+        load: &LoadStep,
+        s0: f64,
+        s1: f64,
+        mat: &mut M,
+    ) -> Result<Vec<IterationRecord>, Attempt> {
         let mesh = &self.state.mesh;
         let settings = self.settings;
         let sc = &mut self.scratch;
         sc.prepare(mesh, load, s0, s1)?;
-        if let Some(c) = &sc.converged {
+        if let Some(c) = &self.state.converged_response {
             sc.responses.copy_from_slice(c);
         }
         sc.assemble(mesh, load, s1, settings.load_stiffness);
@@ -652,11 +788,23 @@ impl Solver {
             }
             sc.assemble(mesh, load, s1, settings.load_stiffness);
             let force_ratio = sc.force_ratio();
-            let row = IterationRecord { iteration, displacement_ratio, force_ratio };
-            tracing::debug!("  iteration {iteration}: |du|/|Du| = {displacement_ratio:.4e}, |R|/|f| = {force_ratio:.4e}");
+            let row = IterationRecord {
+                iteration,
+                displacement_ratio,
+                force_ratio,
+            };
+            tracing::debug!(
+                "  iteration {iteration}: |du|/|Du| = {displacement_ratio:.4e}, |R|/|f| = {force_ratio:.4e}"
+            );
             rows.push(row);
             if !force_ratio.is_finite() || force_ratio > settings.divergence_limit {
-                return Err(Attempt::Retry(StepFailure::Diverged { iteration, force_ratio }, rows));
+                return Err(Attempt::Retry(
+                    StepFailure::Diverged {
+                        iteration,
+                        force_ratio,
+                    },
+                    rows,
+                ));
             }
             if settings.criterion.met(displacement_ratio, force_ratio) {
                 return Ok(rows);
@@ -680,9 +828,9 @@ impl Solver {
     fn commit<M: BatchMaterial>(&mut self, mat: &mut M) {
         mat.commit();
         let sc = &mut self.scratch;
-        match &mut sc.converged {
+        match &mut self.state.converged_response {
             Some(c) => c.copy_from_slice(&sc.responses),
-            None => sc.converged = Some(sc.responses.clone()),
+            None => self.state.converged_response = Some(sc.responses.clone()),
         }
         for (u, d) in self.state.displacement.iter_mut().zip(sc.du.iter()) {
             *u += d;
@@ -696,7 +844,9 @@ impl Solver {
         let mesh = &self.state.mesh;
         let b = mesh.boundary();
         let (x, x0) = (mesh.coordinates(), mesh.reference_coordinates());
-        let mean = |nodes: &[usize], c: &[[f64; 2]], k: usize| nodes.iter().map(|&n| c[n][k]).sum::<f64>() / nodes.len() as f64;
+        let mean = |nodes: &[usize], c: &[[f64; 2]], k: usize| {
+            nodes.iter().map(|&n| c[n][k]).sum::<f64>() / nodes.len() as f64
+        };
         let h = mean(&b.top.nodes, x, 1) - mean(&b.bottom.nodes, x, 1);
         let h0 = mean(&b.top.nodes, x0, 1) - mean(&b.bottom.nodes, x0, 1);
         let w = mean(&b.right.nodes, x, 0) - mean(&b.left.nodes, x, 0);
@@ -704,16 +854,33 @@ impl Solver {
         let a = mesh.area_of(x);
         let a0 = mesh.area_of(x0);
         let sc = &self.scratch;
-        let reaction_y = |nodes: &[usize]| nodes.iter().map(|&n| sc.f_int[2 * n + 1] - sc.f_ext[2 * n + 1]).sum::<f64>();
+        let reaction_y = |nodes: &[usize]| {
+            nodes
+                .iter()
+                .map(|&n| sc.f_int[2 * n + 1] - sc.f_ext[2 * n + 1])
+                .sum::<f64>()
+        };
         let length = |nodes: &[usize]| {
             let (p, q) = (x[nodes[0]], x[nodes[nodes.len() - 1]]);
             ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2)).sqrt()
         };
         let (sigma1, sigma3) = match load.kind {
-            LoadKind::Biaxial(bx) => (-reaction_y(&b.top.nodes) / length(&b.top.nodes), bx.confining_pressure),
-            LoadKind::Hydrostatic(hy) => (reaction_y(&b.bottom.nodes) / length(&b.bottom.nodes), hy.pressure_end),
+            LoadKind::Biaxial(bx) => (
+                -reaction_y(&b.top.nodes) / length(&b.top.nodes),
+                bx.confining_pressure,
+            ),
+            LoadKind::Hydrostatic(hy) => (
+                reaction_y(&b.bottom.nodes) / length(&b.bottom.nodes),
+                hy.pressure_end,
+            ),
             LoadKind::Custom => (-reaction_y(&b.top.nodes) / length(&b.top.nodes), 0.0),
         };
-        GlobalResponse { eps1: (h0 - h) / h0, sigma1, sigma3, eps3: (w0 - w) / w0, eps_v: (a0 - a) / a0 }
+        GlobalResponse {
+            eps1: (h0 - h) / h0,
+            sigma1,
+            sigma3,
+            eps3: (w0 - w) / w0,
+            eps_v: (a0 - a) / a0,
+        }
     }
 }

@@ -86,7 +86,10 @@ mod tests {
             let area: f64 = pts.iter().map(|p| p.weight).sum();
             assert!((area - 4.0).abs() < 1e-14);
             // ∫∫ ξ²η² = 4/9, exact for both rules.
-            let m: f64 = pts.iter().map(|p| p.weight * (p.xi[0] * p.xi[1]).powi(2)).sum();
+            let m: f64 = pts
+                .iter()
+                .map(|p| p.weight * (p.xi[0] * p.xi[1]).powi(2))
+                .sum();
             assert!((m - 4.0 / 9.0).abs() < 1e-14);
         }
         // Ordering: ξ fastest.

@@ -14,13 +14,18 @@
 //! ±0.2 of the theory: the finest pair
 //! (h = 1/8 → 1/16) is in the asymptotic range for this smooth solution.
 
+// Index loops mirror the tensor formulas.
+#![allow(clippy::needless_range_loop)]
+
 mod common;
 
 use fem::assembly::body_force;
 use fem::element::q8;
 use fem::materials::linear_elastic::lame;
 use fem::quadrature::QuadratureRule;
-use fem::{Criterion, Dirichlet, LinearElastic, LoadStep, Mesh, NewtonSettings, NodalForces, Solver};
+use fem::{
+    Criterion, Dirichlet, LinearElastic, LoadStep, Mesh, NewtonSettings, NodalForces, Solver,
+};
 use std::f64::consts::PI;
 
 const S: f64 = 1e-7;
@@ -33,7 +38,10 @@ fn exact(x: [f64; 2]) -> ([f64; 2], [[f64; 2]; 2]) {
     let ex = x[0].exp();
     let u = [S * sx * cy, S * ex * sy];
     // grad[i][j] = ∂u_i/∂x_j
-    let grad = [[S * PI * cx * cy, -S * PI * sx * sy], [S * ex * sy, S * PI * ex * cy]];
+    let grad = [
+        [S * PI * cx * cy, -S * PI * sx * sy],
+        [S * ex * sy, S * PI * ex * cy],
+    ];
     (u, grad)
 }
 
@@ -47,28 +55,45 @@ fn body(x: [f64; 2]) -> [f64; 2] {
     let ddiv_dy = -S * PI * PI * sy * (cx + ex);
     let lap_ux = -2.0 * PI * PI * S * sx * cy;
     let lap_uy = S * ex * sy * (1.0 - PI * PI);
-    [-((lambda + mu) * ddiv_dx + mu * lap_ux), -((lambda + mu) * ddiv_dy + mu * lap_uy)]
+    [
+        -((lambda + mu) * ddiv_dx + mu * lap_ux),
+        -((lambda + mu) * ddiv_dy + mu * lap_uy),
+    ]
 }
 
 /// (L2 error, energy-norm error, L2 norm of u, energy norm of u).
 fn solve(n: usize) -> (f64, f64, f64, f64) {
     let mesh = Mesh::rectangle(1.0, 1.0, n, n).unwrap();
     let b = mesh.boundary().clone();
-    let mut nodes: Vec<usize> = [&b.bottom.nodes, &b.top.nodes, &b.left.nodes, &b.right.nodes].into_iter().flatten().copied().collect();
+    let mut nodes: Vec<usize> = [&b.bottom.nodes, &b.top.nodes, &b.left.nodes, &b.right.nodes]
+        .into_iter()
+        .flatten()
+        .copied()
+        .collect();
     nodes.sort_unstable();
     nodes.dedup();
     let x0 = mesh.coordinates().to_vec();
     let dirichlet = nodes
         .iter()
         .flat_map(|&n| (0..2).map(move |c| (n, c)))
-        .map(|(node, component)| Dirichlet { node, component, increment: exact(x0[node]).0[component] })
+        .map(|(node, component)| Dirichlet {
+            node,
+            component,
+            increment: exact(x0[node]).0[component],
+        })
         .collect();
     let f = body_force(&mesh, body);
     let load = LoadStep {
-        nodal_forces: Some(NodalForces { start: vec![0.0; f.len()], end: f }),
+        nodal_forces: Some(NodalForces {
+            start: vec![0.0; f.len()],
+            end: f,
+        }),
         ..LoadStep::displacement(dirichlet)
     };
-    let settings = NewtonSettings { criterion: Criterion::Force { tol: 1e-10 }, ..Default::default() };
+    let settings = NewtonSettings {
+        criterion: Criterion::Force { tol: 1e-10 },
+        ..Default::default()
+    };
     let mut solver = Solver::new(mesh.clone(), settings).unwrap();
     let mut mat = LinearElastic::new(mesh.n_gauss_points(), E, NU);
     solver.step(&load, &mut mat).unwrap();
@@ -106,7 +131,8 @@ fn solve(n: usize) -> (f64, f64, f64, f64) {
             let w = p.weight * pg.det_j;
             l2 += w * ((uh[0] - ue[0]).powi(2) + (uh[1] - ue[1]).powi(2));
             l2u += w * (ue[0].powi(2) + ue[1].powi(2));
-            let d: [[f64; 2]; 2] = std::array::from_fn(|i| std::array::from_fn(|j| gh[i][j] - ge[i][j]));
+            let d: [[f64; 2]; 2] =
+                std::array::from_fn(|i| std::array::from_fn(|j| gh[i][j] - ge[i][j]));
             en += w * energy(d);
             enu += w * energy(ge);
         }
@@ -119,7 +145,11 @@ fn manufactured_solution_rates_l2_three_energy_two() {
     let sizes = [4, 8, 16];
     let res: Vec<_> = sizes.iter().map(|&n| solve(n)).collect();
     for (n, r) in sizes.iter().zip(&res) {
-        println!("n = {n:2}: L2 rel {:.4e}, energy rel {:.4e}", r.0 / r.2, r.1 / r.3);
+        println!(
+            "n = {n:2}: L2 rel {:.4e}, energy rel {:.4e}",
+            r.0 / r.2,
+            r.1 / r.3
+        );
     }
     let rate = |a: f64, b: f64| (a / b).log2();
     let l2_rates: Vec<f64> = res.windows(2).map(|w| rate(w[0].0, w[1].0)).collect();

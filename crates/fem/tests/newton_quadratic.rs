@@ -21,7 +21,13 @@ use nalgebra::Matrix2;
 fn force_ratios(load_stiffness: bool) -> Vec<f64> {
     let mesh = Mesh::rectangle(0.05, 0.05, 4, 4).unwrap();
     let sigma3 = 2e7;
-    let mut mat = Nonlinear::new(mesh.n_gauss_points(), 1e9, 0.25, 4e4, -sigma3 * Matrix2::identity());
+    let mut mat = Nonlinear::new(
+        mesh.n_gauss_points(),
+        1e9,
+        0.25,
+        4e4,
+        -sigma3 * Matrix2::identity(),
+    );
     // Heterogeneous β (0.2 to 1.8 times the mean): a uniform field would
     // hide the load stiffness (a straight edge moving uniformly sideways
     // keeps its pressure force).
@@ -44,7 +50,11 @@ fn force_ratios(load_stiffness: bool) -> Vec<f64> {
         Err(e) => panic!("{e}"),
     };
     println!("{rep}");
-    rep.substeps[0].iterations.iter().map(|r| r.force_ratio).collect()
+    rep.substeps[0]
+        .iterations
+        .iter()
+        .map(|r| r.force_ratio)
+        .collect()
 }
 
 fn rates(e: &[f64]) -> Vec<f64> {
@@ -58,8 +68,14 @@ fn rates(e: &[f64]) -> Vec<f64> {
 fn consistent_tangent_converges_quadratically() {
     let e = force_ratios(true);
     let p = rates(&e);
-    println!("force ratios {e:?}\nrates {p:.3?}", e = e.iter().map(|v| format!("{v:.3e}")).collect::<Vec<_>>());
-    assert!(!p.is_empty(), "too few iterations above the round-off floor to measure a rate");
+    println!(
+        "force ratios {e:?}\nrates {p:.3?}",
+        e = e.iter().map(|v| format!("{v:.3e}")).collect::<Vec<_>>()
+    );
+    assert!(
+        !p.is_empty(),
+        "too few iterations above the round-off floor to measure a rate"
+    );
     assert!(p.iter().all(|&r| r > 1.7), "rates {p:?}");
     let c = constants(&e);
     println!("e_k+1/e_k^2 {c:.3?}");
@@ -67,14 +83,20 @@ fn consistent_tangent_converges_quadratically() {
 }
 
 fn constants(e: &[f64]) -> Vec<f64> {
-    e.windows(2).filter(|w| w[0] < 1e-1 && w[1] > 1e-13).map(|w| w[1] / (w[0] * w[0])).collect()
+    e.windows(2)
+        .filter(|w| w[0] < 1e-1 && w[1] > 1e-13)
+        .map(|w| w[1] / (w[0] * w[0]))
+        .collect()
 }
 
 #[test]
 fn without_load_stiffness_convergence_is_only_linear() {
     let e = force_ratios(false);
     let p = rates(&e);
-    println!("force ratios {e:?}\nrates {p:.3?}", e = e.iter().map(|v| format!("{v:.3e}")).collect::<Vec<_>>());
+    println!(
+        "force ratios {e:?}\nrates {p:.3?}",
+        e = e.iter().map(|v| format!("{v:.3e}")).collect::<Vec<_>>()
+    );
     let mean = p.iter().sum::<f64>() / p.len() as f64;
     assert!(mean < 1.5, "rates {p:?}");
     let c = constants(&e);

@@ -10,7 +10,9 @@
 mod common;
 
 use common::Lcg;
-use fem::{BatchMaterial, Criterion, Dirichlet, LinearElastic, LoadStep, Mesh, NewtonSettings, QuadratureRule, Solver};
+use fem::{
+    Criterion, Dirichlet, LinearElastic, LoadStep, Mesh, NewtonSettings, QuadratureRule, Solver,
+};
 use nalgebra::Matrix2;
 
 /// Interior corner nodes moved by up to 25 % of the element size;
@@ -23,10 +25,17 @@ fn distorted(n: usize, rule: QuadratureRule, curved: bool) -> Mesh {
     let on_boundary = |x: [f64; 2]| x[0] == 0.0 || x[1] == 0.0 || x[0] == 1.0 || x[1] == 1.0;
     let x0: Vec<[f64; 2]> = mesh.coordinates().to_vec();
     // Corners first.
-    let corners: Vec<usize> = mesh.elements().iter().flat_map(|e| e[..4].to_vec()).collect();
+    let corners: Vec<usize> = mesh
+        .elements()
+        .iter()
+        .flat_map(|e| e[..4].to_vec())
+        .collect();
     for &c in &corners {
         if !on_boundary(x0[c]) {
-            let p = [x0[c][0] + 0.25 * h * rng.next(), x0[c][1] + 0.25 * h * rng.next()];
+            let p = [
+                x0[c][0] + 0.25 * h * rng.next(),
+                x0[c][1] + 0.25 * h * rng.next(),
+            ];
             mesh.set_node(c, p).unwrap();
         }
     }
@@ -45,7 +54,12 @@ fn distorted(n: usize, rule: QuadratureRule, curved: bool) -> Mesh {
         }
     }
     mesh.check().unwrap();
-    let moved = mesh.coordinates().iter().zip(x0.iter()).map(|(a, b)| (a[0] - b[0]).abs() + (a[1] - b[1]).abs()).fold(0.0, f64::max);
+    let moved = mesh
+        .coordinates()
+        .iter()
+        .zip(x0.iter())
+        .map(|(a, b)| (a[0] - b[0]).abs() + (a[1] - b[1]).abs())
+        .fold(0.0, f64::max);
     println!("largest node move {moved:.3e}");
     mesh
 }
@@ -58,24 +72,44 @@ fn run_patch(mesh: Mesh) -> f64 {
         [a[0] + v[0], a[1] + v[1]]
     };
     let b = mesh.boundary().clone();
-    let mut nodes: Vec<usize> = [&b.bottom.nodes, &b.top.nodes, &b.left.nodes, &b.right.nodes].into_iter().flatten().copied().collect();
+    let mut nodes: Vec<usize> = [&b.bottom.nodes, &b.top.nodes, &b.left.nodes, &b.right.nodes]
+        .into_iter()
+        .flatten()
+        .copied()
+        .collect();
     nodes.sort_unstable();
     nodes.dedup();
     let x = mesh.coordinates().to_vec();
     let dirichlet = nodes
         .iter()
         .flat_map(|&n| (0..2).map(move |c| (n, c)))
-        .map(|(node, component)| Dirichlet { node, component, increment: exact(x[node])[component] })
+        .map(|(node, component)| Dirichlet {
+            node,
+            component,
+            increment: exact(x[node])[component],
+        })
         .collect();
-    let settings = NewtonSettings { criterion: Criterion::Both { displacement: 1e-12, force: 1e-10 }, ..Default::default() };
+    let settings = NewtonSettings {
+        criterion: Criterion::Both {
+            displacement: 1e-12,
+            force: 1e-10,
+        },
+        ..Default::default()
+    };
     let mut solver = Solver::new(mesh, settings).unwrap();
     let sigma0 = Matrix2::new(-2.0, 0.3, 0.3, -1.0);
-    let mut mat = LinearElastic::with_initial_stress(solver.mesh().n_gauss_points(), 1000.0, 0.3, sigma0);
-    let report = solver.step(&LoadStep::displacement(dirichlet), &mut mat).unwrap();
+    let mut mat =
+        LinearElastic::with_initial_stress(solver.mesh().n_gauss_points(), 1000.0, 0.3, sigma0);
+    let report = solver
+        .step(&LoadStep::displacement(dirichlet), &mut mat)
+        .unwrap();
     println!("{report}");
     assert_eq!(report.cuts, 0);
     let u = &solver.state.displacement;
-    let umax = x.iter().map(|p| exact(*p)[0].abs().max(exact(*p)[1].abs())).fold(0.0, f64::max);
+    let umax = x
+        .iter()
+        .map(|p| exact(*p)[0].abs().max(exact(*p)[1].abs()))
+        .fold(0.0, f64::max);
     let mut err: f64 = 0.0;
     for (n, p) in x.iter().enumerate() {
         let e = exact(*p);

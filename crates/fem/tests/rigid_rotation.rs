@@ -36,12 +36,19 @@ fn fem_rigid_rotation_in_three_steps_gives_no_spurious_stress() {
     let ng = mesh.n_gauss_points();
     let sigma0 = Matrix2::new(-3.0, 1.0, 1.0, -1.0);
     let mut mat = LinearElastic::with_initial_stress(ng, E, 0.3, sigma0);
-    let settings = NewtonSettings { criterion: Criterion::Force { tol: 1e-11 }, ..Default::default() };
+    let settings = NewtonSettings {
+        criterion: Criterion::Force { tol: 1e-11 },
+        ..Default::default()
+    };
     let mut solver = Solver::new(mesh, settings).unwrap();
     let theta = 0.2;
     let r = rot(theta);
     let b = solver.mesh().boundary().clone();
-    let mut nodes: Vec<usize> = [&b.bottom.nodes, &b.top.nodes, &b.left.nodes, &b.right.nodes].into_iter().flatten().copied().collect();
+    let mut nodes: Vec<usize> = [&b.bottom.nodes, &b.top.nodes, &b.left.nodes, &b.right.nodes]
+        .into_iter()
+        .flatten()
+        .copied()
+        .collect();
     nodes.sort_unstable();
     nodes.dedup();
     for _ in 0..3 {
@@ -53,10 +60,23 @@ fn fem_rigid_rotation_in_three_steps_gives_no_spurious_stress() {
             .flat_map(|&n| {
                 let p = nalgebra::Vector2::new(x[n][0], x[n][1]);
                 let d = (r - Matrix2::identity()) * (p - c);
-                [Dirichlet { node: n, component: 0, increment: d[0] }, Dirichlet { node: n, component: 1, increment: d[1] }]
+                [
+                    Dirichlet {
+                        node: n,
+                        component: 0,
+                        increment: d[0],
+                    },
+                    Dirichlet {
+                        node: n,
+                        component: 1,
+                        increment: d[1],
+                    },
+                ]
             })
             .collect();
-        let rep = solver.step(&LoadStep::displacement(dirichlet), &mut mat).unwrap();
+        let rep = solver
+            .step(&LoadStep::displacement(dirichlet), &mut mat)
+            .unwrap();
         println!("{rep}");
     }
     let r3 = rot(3.0 * theta);
@@ -66,7 +86,10 @@ fn fem_rigid_rotation_in_three_steps_gives_no_spurious_stress() {
         err = err.max((s - expected).abs().max() / sigma0.abs().max());
     }
     // Interior nodes followed the rotation too.
-    let (x0, x) = (solver.mesh().reference_coordinates(), solver.mesh().coordinates());
+    let (x0, x) = (
+        solver.mesh().reference_coordinates(),
+        solver.mesh().coordinates(),
+    );
     let c = nalgebra::Vector2::new(0.5, 1.0);
     let mut uerr: f64 = 0.0;
     for (p0, p) in x0.iter().zip(x) {

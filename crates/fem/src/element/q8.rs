@@ -178,9 +178,9 @@ mod tests {
         let g = gradients(&x, [0.2, 0.1]);
         let d = shape_derivatives([0.2, 0.1]);
         assert!((g.det_j - 0.5).abs() < 1e-14);
-        for i in 0..NODES {
-            assert!((g.dndx[i][0] - d[i][0]).abs() < 1e-14);
-            assert!((g.dndx[i][1] - 2.0 * d[i][1]).abs() < 1e-14);
+        for (gi, di) in g.dndx.iter().zip(d.iter()) {
+            assert!((gi[0] - di[0]).abs() < 1e-14);
+            assert!((gi[1] - 2.0 * di[1]).abs() < 1e-14);
         }
     }
 }

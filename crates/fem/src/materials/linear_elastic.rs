@@ -32,7 +32,10 @@ use crate::material::{BatchMaterial, MaterialError, MaterialResponse, check_batc
 pub fn lame(youngs_modulus: f64, poisson_ratio: f64) -> (f64, f64) {
     let e = youngs_modulus;
     let nu = poisson_ratio;
-    (e * nu / ((1.0 + nu) * (1.0 - 2.0 * nu)), e / (2.0 * (1.0 + nu)))
+    (
+        e * nu / ((1.0 + nu) * (1.0 - 2.0 * nu)),
+        e / (2.0 * (1.0 + nu)),
+    )
 }
 
 /// The plane-strain isotropic stiffness in the full-gradient 4×4 form:
@@ -75,7 +78,12 @@ impl LinearElastic {
     /// `n` Gauss points all starting at the stress `sigma0` (tension
     /// positive). A specimen consolidated at σ₃ (compression positive)
     /// starts at `sigma0 = −σ₃ I`.
-    pub fn with_initial_stress(n: usize, youngs_modulus: f64, poisson_ratio: f64, sigma0: Matrix2<f64>) -> Self {
+    pub fn with_initial_stress(
+        n: usize,
+        youngs_modulus: f64,
+        poisson_ratio: f64,
+        sigma0: Matrix2<f64>,
+    ) -> Self {
         Self {
             youngs_modulus,
             poisson_ratio,
@@ -107,7 +115,11 @@ impl LinearElastic {
     }
 
     /// Stress and tangent for a single point: the law itself.
-    pub fn response(&self, sigma_n: &Matrix2<f64>, grad_du: &Matrix2<f64>) -> Option<MaterialResponse> {
+    pub fn response(
+        &self,
+        sigma_n: &Matrix2<f64>,
+        grad_du: &Matrix2<f64>,
+    ) -> Option<MaterialResponse> {
         let f = Matrix2::identity() + grad_du;
         if f.determinant() <= 0.0 {
             return None;
@@ -115,7 +127,8 @@ impl LinearElastic {
         // V − I = G Rᵀ + (Rᵀ − I), with cos θ − 1 = −2 sin²(θ/2): no
         // cancellation for small increments (F Rᵀ − I would lose
         // log10(1/|G|) digits).
-        let theta = (grad_du[(1, 0)] - grad_du[(0, 1)]).atan2(2.0 + grad_du[(0, 0)] + grad_du[(1, 1)]);
+        let theta =
+            (grad_du[(1, 0)] - grad_du[(0, 1)]).atan2(2.0 + grad_du[(0, 0)] + grad_du[(1, 1)]);
         let (s, c) = theta.sin_cos();
         let r = Matrix2::new(c, -s, s, c);
         let cm1 = -2.0 * (0.5 * theta).sin().powi(2);
@@ -132,7 +145,9 @@ impl LinearElastic {
                 for k in 0..2 {
                     for l in 0..2 {
                         tangent[(flat(i, j), flat(k, l))] += 0.5
-                            * (d(i, k) * rotated[(l, j)] - d(i, l) * rotated[(k, j)] - rotated[(i, k)] * d(j, l)
+                            * (d(i, k) * rotated[(l, j)]
+                                - d(i, l) * rotated[(k, j)]
+                                - rotated[(i, k)] * d(j, l)
                                 + rotated[(i, l)] * d(j, k));
                     }
                 }
@@ -147,13 +162,22 @@ impl BatchMaterial for LinearElastic {
         self.committed.len()
     }
 
-    fn evaluate(&mut self, grad_du: &[Matrix2<f64>], out: &mut [MaterialResponse]) -> Result<(), MaterialError> {
+    fn evaluate(
+        &mut self,
+        grad_du: &[Matrix2<f64>],
+        out: &mut [MaterialResponse],
+    ) -> Result<(), MaterialError> {
         check_batch(self.len(), grad_du, out)?;
         for (g, (grad, o)) in grad_du.iter().zip(out.iter_mut()).enumerate() {
-            let resp = self.response(&self.committed[g], grad).ok_or_else(|| MaterialError::Failed {
-                gauss_point: g,
-                reason: format!("det(I + ∇Δu) = {:e} ≤ 0", (Matrix2::identity() + grad).determinant()),
-            })?;
+            let resp =
+                self.response(&self.committed[g], grad)
+                    .ok_or_else(|| MaterialError::Failed {
+                        gauss_point: g,
+                        reason: format!(
+                            "det(I + ∇Δu) = {:e} ≤ 0",
+                            (Matrix2::identity() + grad).determinant()
+                        ),
+                    })?;
             self.trial[g] = resp.stress;
             *o = resp;
         }
@@ -185,7 +209,11 @@ mod tests {
             let sm = m.response(&s0, &(-gp)).unwrap().stress;
             for r in 0..4 {
                 let fd = (sp[(r / 2, r % 2)] - sm[(r / 2, r % 2)]) / (2.0 * h);
-                assert!((fd - r0.tangent[(r, c)]).abs() < 1e-6 * 100.0, "D[{r},{c}] {fd} vs {}", r0.tangent[(r, c)]);
+                assert!(
+                    (fd - r0.tangent[(r, c)]).abs() < 1e-6 * 100.0,
+                    "D[{r},{c}] {fd} vs {}",
+                    r0.tangent[(r, c)]
+                );
             }
         }
     }

@@ -45,7 +45,11 @@ impl BatchMaterial for Nonlinear {
     fn len(&self) -> usize {
         self.committed.len()
     }
-    fn evaluate(&mut self, grad_du: &[Matrix2<f64>], out: &mut [MaterialResponse]) -> Result<(), MaterialError> {
+    fn evaluate(
+        &mut self,
+        grad_du: &[Matrix2<f64>],
+        out: &mut [MaterialResponse],
+    ) -> Result<(), MaterialError> {
         check_batch(self.len(), grad_du, out)?;
         for g in 0..grad_du.len() {
             let eps = self.committed[g] + 0.5 * (grad_du[g] + grad_du[g].transpose());
@@ -72,7 +76,11 @@ impl<M: BatchMaterial> BatchMaterial for FailsAbove<M> {
     fn len(&self) -> usize {
         self.inner.len()
     }
-    fn evaluate(&mut self, grad_du: &[Matrix2<f64>], out: &mut [MaterialResponse]) -> Result<(), MaterialError> {
+    fn evaluate(
+        &mut self,
+        grad_du: &[Matrix2<f64>],
+        out: &mut [MaterialResponse],
+    ) -> Result<(), MaterialError> {
         for (g, gr) in grad_du.iter().enumerate() {
             let e = 0.5 * (gr + gr.transpose());
             let m = e.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
@@ -102,7 +110,11 @@ impl<M: BatchMaterial> BatchMaterial for Poisoned<M> {
     fn len(&self) -> usize {
         self.inner.len()
     }
-    fn evaluate(&mut self, grad_du: &[Matrix2<f64>], out: &mut [MaterialResponse]) -> Result<(), MaterialError> {
+    fn evaluate(
+        &mut self,
+        grad_du: &[Matrix2<f64>],
+        out: &mut [MaterialResponse],
+    ) -> Result<(), MaterialError> {
         self.inner.evaluate(grad_du, out)?;
         if self.in_tangent {
             out[self.at].tangent[(flat(1, 1), flat(0, 0))] = f64::INFINITY;
@@ -123,7 +135,11 @@ impl BatchMaterial for Void {
     fn len(&self) -> usize {
         self.0
     }
-    fn evaluate(&mut self, _g: &[Matrix2<f64>], out: &mut [MaterialResponse]) -> Result<(), MaterialError> {
+    fn evaluate(
+        &mut self,
+        _g: &[Matrix2<f64>],
+        out: &mut [MaterialResponse],
+    ) -> Result<(), MaterialError> {
         out.fill(MaterialResponse::zeros());
         Ok(())
     }
@@ -136,7 +152,10 @@ pub struct Lcg(pub u64);
 
 impl Lcg {
     pub fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
     }
 }
