@@ -8,7 +8,7 @@
 //! - [`bc`]: Dirichlet conditions, load steps (biaxial, hydrostatic).
 //! - [`material`]: the batch material trait; [`materials::linear_elastic`].
 //! - [`newton`]: Newton–Raphson with step cutting, the [`newton::Solver`].
-//! - [`bench`]: one timed Newton iteration (`fe2dem bench fem`).
+//! - [`mod@bench`]: one timed Newton iteration (`fe2dem bench fem`).
 //!
 //! Conventions: tension positive inside the crate (material stresses);
 //! the [`newton::GlobalResponse`] is compression positive, as the outputs.
