@@ -64,6 +64,10 @@ pub struct ServoSettings {
     pub max_steps: u64,
     /// Stress scale of the relative error for targets near zero (Pa).
     pub stress_floor: f64,
+    /// Integral action: the error summed over the updates, times this,
+    /// is added to the error (0 = proportional only). Removes the lag of
+    /// mixed control under a constant axial rate; bounded to ±`target`/10.
+    pub integral: f64,
 }
 
 impl Default for ServoSettings {
@@ -77,6 +81,7 @@ impl Default for ServoSettings {
             tol_unbalanced: 1e-3,
             max_steps: 5_000_000,
             stress_floor: 1e4,
+            integral: 0.0,
         }
     }
 }
@@ -101,6 +106,12 @@ impl ServoSettings {
             return Err(format!(
                 "tolerances must be > 0, found stress {} and unbalanced {}",
                 s.tol_stress, s.tol_unbalanced
+            ));
+        }
+        if !(s.integral >= 0.0 && s.integral <= 1.0) {
+            return Err(format!(
+                "the integral gain must be in [0, 1], found {}",
+                s.integral
             ));
         }
         if s.max_steps == 0 {
@@ -204,6 +215,8 @@ pub struct Controller {
     since: u64,
     /// Stress at the last update (compression positive).
     pub last_stress: Matrix2<f64>,
+    /// Summed error per axis (integral action).
+    sum_err: [f64; 2],
 }
 
 impl Controller {
@@ -216,6 +229,7 @@ impl Controller {
             updates: 0,
             since: 0,
             last_stress: Matrix2::zeros(),
+            sum_err: [0.0; 2],
         }
     }
 
@@ -265,7 +279,13 @@ impl Controller {
                 Axis::Rate(r) => l[a] = r,
                 Axis::Stress(t) => {
                     ctrl[a] = true;
-                    rhs[a] = -gain * (t - s[(a, a)]);
+                    let e = t - s[(a, a)];
+                    let ki = self.settings.integral;
+                    if ki > 0.0 {
+                        let cap = 0.1 * t.abs().max(self.settings.stress_floor) / ki;
+                        self.sum_err[a] = (self.sum_err[a] + e).clamp(-cap, cap);
+                    }
+                    rhs[a] = -gain * (e + ki * self.sum_err[a]);
                 }
             }
         }

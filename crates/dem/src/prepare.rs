@@ -138,7 +138,7 @@ impl Recipe {
             large_fraction: 0.02,
             large_radius: 0.015,
             initial_solid_fraction: 0.45,
-            compaction_friction: 30.0,
+            compaction_friction: 25.0,
             pre_fraction: 0.9,
             damping: 0.2,
             servo: ServoSettings {

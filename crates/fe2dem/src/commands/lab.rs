@@ -1,8 +1,13 @@
-//! `fe2dem rve prepare | test | envelope | plot` (issue 3).
+//! `fe2dem rve prepare | test | envelope` (issue 3).
 
-use super::{bad, read_material};
+use super::{bad, load_packing, read_material};
+use crate::output::plot::{Chart, Series, line_chart};
+use anyhow::Context;
 use clap::{Args, Subcommand};
 use dem::homogenize;
+use dem::labtest;
+use rayon::prelude::*;
+use std::path::Path;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -79,63 +84,126 @@ pub struct PrepareArgs {
 /// `rve test …`
 #[derive(Debug, Subcommand)]
 pub enum TestCommand {
-    /// Isotropic compression: p versus porosity change.
-    Isotropic {
-        /// Packing.
-        #[command(flatten)]
-        packing: crate::cli::PackingArgs,
-        /// Final pressure (Pa).
-        #[arg(long)]
-        p_max: f64,
-        /// Output folder.
-        #[arg(long)]
-        out: PathBuf,
-    },
-    /// Drained (or fixed-lateral) biaxial test.
-    Biaxial {
-        /// Packing.
-        #[command(flatten)]
-        packing: crate::cli::PackingArgs,
-        /// Confining pressure σ3 (Pa).
-        #[arg(long)]
-        sigma3: Option<f64>,
-        /// Final axial strain.
-        #[arg(long)]
-        axial_strain: f64,
-        /// Axial strain rate (1/s).
-        #[arg(long)]
-        rate: Option<f64>,
-        /// `fixed`: hold the lateral width instead of σ3.
-        #[arg(long)]
-        lateral: Option<String>,
-        /// Output folder.
-        #[arg(long)]
-        out: PathBuf,
-    },
+    /// Isotropic compression: p versus porosity change, and the knee P*.
+    Isotropic(IsoArgs),
+    /// Drained (or fixed-lateral) biaxial test, and the yield point C*.
+    Biaxial(BiaxArgs),
+}
+
+/// Arguments of `rve test isotropic`.
+#[derive(Debug, Args)]
+pub struct IsoArgs {
+    /// Packing.
+    #[command(flatten)]
+    pub packing: crate::cli::PackingArgs,
+    /// Final pressure (Pa).
+    #[arg(long, allow_negative_numbers = true)]
+    pub p_max: f64,
+    /// Output folder.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Equal pressure increments from the current mean stress to p-max.
+    #[arg(long, default_value_t = 50)]
+    pub increments: usize,
+    /// Servo: unbalanced-force tolerance of each increment.
+    #[arg(long, default_value_t = 1e-2)]
+    pub tol_unbalanced: f64,
+    /// Servo: relative stress tolerance.
+    #[arg(long, default_value_t = 1e-3)]
+    pub tol_stress: f64,
+    /// Servo: strain-rate bound (1/s).
+    #[arg(long, default_value_t = 1.0)]
+    pub max_rate: f64,
+    /// Servo: step budget per increment.
+    #[arg(long, default_value_t = 2_000_000)]
+    pub max_steps: u64,
+    /// P*: the first increment whose secant bulk modulus is below this
+    /// fraction of the largest before it.
+    #[arg(long, default_value_t = 0.5)]
+    pub knee_ratio: f64,
+}
+
+/// Arguments of `rve test biaxial`.
+#[derive(Debug, Args, Clone)]
+pub struct BiaxArgs {
+    /// Packing.
+    #[command(flatten)]
+    pub packing: crate::cli::PackingArgs,
+    /// Confining pressure σ3 (Pa); required unless `--lateral fixed`.
+    #[arg(long, allow_negative_numbers = true)]
+    pub sigma3: Option<f64>,
+    /// Final axial strain.
+    #[arg(long, allow_negative_numbers = true)]
+    pub axial_strain: f64,
+    /// Axial strain rate (1/s): L_yy = −rate; with dt it sets the strain per step.
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+    pub rate: f64,
+    /// `fixed`: hold the lateral width instead of σ3 (σ3 is then output);
+    /// `servo` (default): hold σ3.
+    #[arg(long)]
+    pub lateral: Option<String>,
+    /// Output folder.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// A row every this much axial strain.
+    #[arg(long, default_value_t = 1e-4)]
+    pub record_every: f64,
+    /// Hydrostatic curve of the same cell (a `curve.csv` of `rve test
+    /// isotropic`) for the C* criterion; default: the initial linear trend.
+    #[arg(long)]
+    pub hydrostatic: Option<PathBuf>,
+    /// C*: relative departure threshold.
+    #[arg(long, default_value_t = 0.1)]
+    pub threshold: f64,
+    /// C*: absolute departure threshold (porosity).
+    #[arg(long, default_value_t = 2e-4)]
+    pub abs_threshold: f64,
+    /// Consolidation servo: unbalanced-force tolerance.
+    #[arg(long, default_value_t = 1e-3)]
+    pub tol_unbalanced: f64,
+    /// Servo: strain-rate bound of the consolidation (1/s).
+    #[arg(long, default_value_t = 1.0)]
+    pub max_rate: f64,
+    /// Shear as the cell is, without consolidating to σ3 first.
+    #[arg(long)]
+    pub no_consolidate: bool,
 }
 
 /// Arguments of `rve envelope`.
 #[derive(Debug, Args)]
 pub struct EnvelopeArgs {
     /// Packing.
-    #[arg(long)]
-    pub packing: PathBuf,
+    #[command(flatten)]
+    pub packing: crate::cli::PackingArgs,
     /// Confining pressures (Pa), comma separated.
-    #[arg(long, value_delimiter = ',')]
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
     pub sigma3: Vec<f64>,
     /// Output folder.
     #[arg(long)]
     pub out: PathBuf,
-}
-
-/// Arguments of `rve plot`.
-#[derive(Debug, Args)]
-pub struct PlotArgs {
-    /// Packing.
-    pub file: PathBuf,
-    /// Output folder.
+    /// Final axial strain of every test.
+    #[arg(long, default_value_t = 0.05)]
+    pub axial_strain: f64,
+    /// Axial strain rate (1/s).
+    #[arg(long, default_value_t = 1.0)]
+    pub rate: f64,
+    /// Hydrostatic curve of the same cell for the C* criterion.
     #[arg(long)]
-    pub out: PathBuf,
+    pub hydrostatic: Option<PathBuf>,
+    /// Yield-line fit: `linear`, `bilinear` (two lines; P* from the
+    /// high-p line) or `auto` (bilinear when it has a rising and a falling
+    /// line and at least 5 points, else linear).
+    #[arg(long, default_value = "auto")]
+    pub fit: String,
+    /// C*: relative departure threshold.
+    #[arg(long, default_value_t = 0.1)]
+    pub threshold: f64,
+    /// C*: absolute departure threshold (porosity).
+    #[arg(long, default_value_t = 2e-4)]
+    pub abs_threshold: f64,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
 }
 
 /// `rve prepare`.
@@ -233,16 +301,418 @@ pub fn prepare(a: PrepareArgs) -> anyhow::Result<()> {
 }
 
 /// `rve test`.
-pub fn test(_t: TestCommand) -> anyhow::Result<()> {
-    anyhow::bail!("`rve test` is not implemented yet in this version (issue 3)")
+pub fn test(t: TestCommand) -> anyhow::Result<()> {
+    match t {
+        TestCommand::Isotropic(a) => isotropic(a),
+        TestCommand::Biaxial(a) => {
+            let (res, s3) = biaxial(&a, true)?;
+            match res.yield_index {
+                Some(k) => {
+                    let r = &res.rows[k];
+                    println!(
+                        "C*: eps1 {:.5} p {:.6e} q {:.6e} (sigma3 {})",
+                        r.eps1,
+                        r.p,
+                        r.q,
+                        s3.map(|v| format!("{v:.4e}")).unwrap_or("free".into())
+                    );
+                }
+                None => println!("C*: none"),
+            }
+            Ok(())
+        }
+    }
+}
+
+fn write_curve(dir: &Path, rows: &[labtest::Row]) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let path = dir.join("curve.csv");
+    std::fs::write(&path, labtest::curve_csv(rows))
+        .with_context(|| format!("writing {}", path.display()))
+}
+
+fn isotropic(a: IsoArgs) -> anyhow::Result<()> {
+    if !(a.p_max > 0.0 && a.p_max.is_finite()) {
+        return Err(bad(format!(
+            "--p-max must be a positive pressure in Pa, found {}",
+            a.p_max
+        )));
+    }
+    if a.increments == 0 {
+        return Err(bad("--increments must be at least 1"));
+    }
+    let mut rve = load_packing(&a.packing.packing, a.packing.material.as_deref())?;
+    let mut o = labtest::IsoOptions::new(a.p_max);
+    o.increments = a.increments;
+    o.knee_ratio = a.knee_ratio;
+    o.servo.tol_unbalanced = a.tol_unbalanced;
+    o.servo.tol_stress = a.tol_stress;
+    o.servo.max_rate = a.max_rate;
+    o.servo.max_steps = a.max_steps;
+    o.servo.validate().map_err(bad)?;
+    let res = labtest::isotropic(&mut rve, &o, &mut |m| tracing::info!("{m}"));
+    write_curve(&a.out, &res.rows)?;
+    let n0 = res.rows[0].porosity;
+    let chart = Chart {
+        title: "Isotropic compression".into(),
+        x_label: "porosity change".into(),
+        y_label: "p (MPa)".into(),
+        series: vec![Series {
+            name: "p".into(),
+            points: res
+                .rows
+                .iter()
+                .map(|r| (n0 - r.porosity, r.p / 1e6))
+                .collect(),
+        }],
+        vlines: Vec::new(),
+    };
+    plot_or_warn(&a.out.join("isotropic.png"), &chart);
+    if let Some(e) = res.failure {
+        return Err(bad(format!(
+            "the isotropic test stopped before {:.4e} Pa ({} rows written): {e}",
+            a.p_max,
+            res.rows.len()
+        )));
+    }
+    match res.p_star {
+        Some(p) => println!("P*: {p:.6e}"),
+        None => println!("P*: none (no knee up to {:.4e} Pa)", a.p_max),
+    }
+    Ok(())
+}
+
+fn read_hydrostatic(path: &Path) -> anyhow::Result<Vec<(f64, f64)>> {
+    let text = std::fs::read_to_string(path).map_err(|e| dem::error::InputError::Io {
+        source_name: path.display().to_string(),
+        err: e,
+    })?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines
+        .next()
+        .unwrap_or("")
+        .split(',')
+        .map(str::trim)
+        .collect();
+    let col = |name: &str| {
+        header.iter().position(|h| *h == name).ok_or_else(|| {
+            bad(format!(
+                "{}: no `{name}` column in the header (a curve.csv of `rve test isotropic` is expected)",
+                path.display()
+            ))
+        })
+    };
+    let (cp, cn) = (col("p")?, col("porosity")?);
+    let mut out = Vec::new();
+    for (i, l) in lines.enumerate() {
+        if l.trim().is_empty() {
+            continue;
+        }
+        let v: Vec<&str> = l.split(',').collect();
+        let num = |c: usize| -> anyhow::Result<f64> {
+            v.get(c).and_then(|t| t.trim().parse().ok()).ok_or_else(|| {
+                bad(format!(
+                    "{}:{}: not a number in column {}",
+                    path.display(),
+                    i + 2,
+                    c + 1
+                ))
+            })
+        };
+        out.push((num(cp)?, num(cn)?));
+    }
+    if out.len() < 2 {
+        return Err(bad(format!("{}: fewer than 2 rows", path.display())));
+    }
+    Ok(out)
+}
+
+fn biax_options(a: &BiaxArgs) -> anyhow::Result<labtest::BiaxOptions> {
+    let fixed = match a.lateral.as_deref() {
+        None | Some("servo") | Some("stress") => false,
+        Some("fixed") => true,
+        Some(o) => {
+            return Err(bad(format!(
+                "--lateral must be `fixed` or `servo`, found `{o}`"
+            )));
+        }
+    };
+    let lateral = if fixed {
+        labtest::Lateral::Fixed
+    } else {
+        match a.sigma3 {
+            Some(s) if s > 0.0 && s.is_finite() => labtest::Lateral::Servo(s),
+            Some(s) => {
+                return Err(bad(format!(
+                    "--sigma3 must be a positive pressure in Pa, found {s}"
+                )));
+            }
+            None => return Err(bad("--sigma3 is required unless --lateral fixed")),
+        }
+    };
+    if !(a.axial_strain > 0.0 && a.axial_strain < 1.0) {
+        return Err(bad(format!(
+            "--axial-strain must be in (0, 1), found {}",
+            a.axial_strain
+        )));
+    }
+    if !(a.rate > 0.0 && a.rate.is_finite()) {
+        return Err(bad(format!("--rate must be > 0 (1/s), found {}", a.rate)));
+    }
+    if !(a.record_every > 0.0) {
+        return Err(bad("--record-every must be > 0"));
+    }
+    let mut o = labtest::BiaxOptions::new(lateral, a.axial_strain);
+    o.rate = a.rate;
+    o.record_every = a.record_every;
+    o.threshold = a.threshold;
+    o.abs_threshold = a.abs_threshold;
+    o.servo.tol_unbalanced = a.tol_unbalanced;
+    o.servo.max_rate = a.max_rate;
+    o.consolidate = !a.no_consolidate;
+    o.servo.validate().map_err(bad)?;
+    Ok(o)
+}
+
+/// Run one biaxial test and write its folder. Returns the result and σ3.
+fn biaxial(a: &BiaxArgs, print_log: bool) -> anyhow::Result<(labtest::BiaxResult, Option<f64>)> {
+    let o = biax_options(a)?;
+    let hydro = a.hydrostatic.as_deref().map(read_hydrostatic).transpose()?;
+    let rve = load_packing(&a.packing.packing, a.packing.material.as_deref())?;
+    run_biaxial(rve, &o, hydro.as_deref(), &a.out, print_log)
+}
+
+fn run_biaxial(
+    mut rve: dem::Rve,
+    o: &labtest::BiaxOptions,
+    hydro: Option<&[(f64, f64)]>,
+    out: &Path,
+    print_log: bool,
+) -> anyhow::Result<(labtest::BiaxResult, Option<f64>)> {
+    let s3 = match o.lateral {
+        labtest::Lateral::Servo(s) => Some(s),
+        labtest::Lateral::Fixed => None,
+    };
+    let tag = s3.map(|v| format!("sigma3 {v:.3e}: ")).unwrap_or_default();
+    let res = labtest::biaxial(&mut rve, o, hydro, &mut |m| {
+        if print_log {
+            tracing::info!("{tag}{m}")
+        } else {
+            tracing::debug!("{tag}{m}")
+        }
+    })
+    .map_err(|e| bad(format!("{tag}{e}")))?;
+    write_curve(out, &res.rows)?;
+    let mut vlines = Vec::new();
+    if let Some(k) = res.yield_index {
+        vlines.push((res.rows[k].eps1, "C*".to_string()));
+    }
+    let q = Chart {
+        title: "Biaxial test".into(),
+        x_label: "axial strain".into(),
+        y_label: "q (MPa)".into(),
+        series: vec![Series {
+            name: "q".into(),
+            points: res.rows.iter().map(|r| (r.eps1, r.q / 1e6)).collect(),
+        }],
+        vlines: vlines.clone(),
+    };
+    plot_or_warn(&out.join("q_eps1.png"), &q);
+    let n0 = res.rows[0].porosity;
+    let por = Chart {
+        title: "Porosity reduction".into(),
+        x_label: "p (MPa)".into(),
+        y_label: "porosity change".into(),
+        series: vec![Series {
+            name: "biaxial".into(),
+            points: res
+                .rows
+                .iter()
+                .map(|r| (r.p / 1e6, n0 - r.porosity))
+                .collect(),
+        }],
+        vlines: res
+            .yield_index
+            .map(|k| vec![(res.rows[k].p / 1e6, "C*".to_string())])
+            .unwrap_or_default(),
+    };
+    plot_or_warn(&out.join("porosity_p.png"), &por);
+    let deb = Chart {
+        title: "Debonding".into(),
+        x_label: "axial strain".into(),
+        y_label: "broken bonds".into(),
+        series: vec![Series {
+            name: "debonded".into(),
+            points: res
+                .rows
+                .iter()
+                .map(|r| (r.eps1, r.debonded as f64))
+                .collect(),
+        }],
+        vlines,
+    };
+    plot_or_warn(&out.join("debonded_eps1.png"), &deb);
+    if s3.is_some() {
+        tracing::debug!("{tag}largest sigma3 error {:.2e}", res.sigma3_error);
+    }
+    Ok((res, s3))
+}
+
+fn plot_or_warn(path: &Path, chart: &Chart) {
+    if let Err(e) = line_chart(path, chart) {
+        tracing::warn!("could not draw {}: {e:#}", path.display());
+    }
 }
 
 /// `rve envelope`.
-pub fn envelope(_a: EnvelopeArgs) -> anyhow::Result<()> {
-    anyhow::bail!("`rve envelope` is not implemented yet in this version (issue 3)")
-}
-
-/// `rve plot`.
-pub fn plot(_a: PlotArgs) -> anyhow::Result<()> {
-    anyhow::bail!("`rve plot` is not implemented yet in this version (issue 3)")
+pub fn envelope(a: EnvelopeArgs) -> anyhow::Result<()> {
+    if a.sigma3.is_empty() {
+        return Err(bad("--sigma3 needs at least one pressure"));
+    }
+    let fit = a.fit.as_str();
+    if !matches!(fit, "auto" | "linear" | "bilinear") {
+        return Err(bad(format!(
+            "--fit must be `auto`, `linear` or `bilinear`, found `{fit}`"
+        )));
+    }
+    let template = BiaxArgs {
+        packing: a.packing.clone(),
+        sigma3: Some(a.sigma3[0]),
+        axial_strain: a.axial_strain,
+        rate: a.rate,
+        lateral: None,
+        out: a.out.clone(),
+        record_every: 1e-4,
+        hydrostatic: None,
+        threshold: a.threshold,
+        abs_threshold: a.abs_threshold,
+        tol_unbalanced: 1e-3,
+        max_rate: 1.0,
+        no_consolidate: false,
+    };
+    let mut opts = Vec::new();
+    for &s in &a.sigma3 {
+        let mut t = template.clone();
+        t.sigma3 = Some(s);
+        opts.push(biax_options(&t)?);
+    }
+    let hydro = a.hydrostatic.as_deref().map(read_hydrostatic).transpose()?;
+    let rve = load_packing(&a.packing.packing, a.packing.material.as_deref())?;
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(a.threads.unwrap_or(0))
+        .build()?;
+    let t0 = Instant::now();
+    let results: Vec<anyhow::Result<(labtest::BiaxResult, Option<f64>)>> = pool.install(|| {
+        opts.par_iter()
+            .zip(a.sigma3.par_iter())
+            .map(|(o, s)| {
+                let dir = a.out.join(format!("sigma3_{s:e}"));
+                let r = run_biaxial(rve.clone(), o, hydro.as_deref(), &dir, false);
+                if r.is_ok() {
+                    tracing::info!("sigma3 {s:.3e} Pa done");
+                }
+                r
+            })
+            .collect()
+    });
+    let mut pts = Vec::new();
+    let mut table = String::from("sigma3,p,q,eps1,porosity_change,debonded\n");
+    for (res, &s) in results.into_iter().zip(&a.sigma3) {
+        let (res, _) = res?;
+        match res.yield_index {
+            Some(k) => {
+                let r = &res.rows[k];
+                let dn = res.rows[0].porosity - r.porosity;
+                table.push_str(&format!(
+                    "{s:e},{:e},{:e},{:e},{dn:e},{}\n",
+                    r.p, r.q, r.eps1, r.debonded
+                ));
+                println!(
+                    "sigma3 {s:.4e}: C* at eps1 {:.5}, p {:.6e}, q {:.6e}",
+                    r.eps1, r.p, r.q
+                );
+                pts.push((r.p, r.q));
+            }
+            None => println!(
+                "sigma3 {s:.4e}: no yield point up to eps1 {}",
+                a.axial_strain
+            ),
+        }
+    }
+    tracing::info!(
+        "{} tests in {:.1} s",
+        a.sigma3.len(),
+        t0.elapsed().as_secs_f64()
+    );
+    std::fs::write(a.out.join("envelope.csv"), table)?;
+    let lin = labtest::fit_line(&pts);
+    let two = if pts.len() >= 4 {
+        labtest::fit_two_lines(&pts)
+    } else {
+        None
+    };
+    if let Some(l) = lin {
+        println!(
+            "linear fit: q = {:.6e} + {:.6e} p, p-intercept {:.6e} Pa",
+            l.a,
+            l.b,
+            l.p_intercept()
+        );
+    }
+    if let Some((l1, l2, meet)) = two {
+        println!(
+            "two lines: q = {:.6e} + {:.6e} p (low p), q = {:.6e} + {:.6e} p (high p), meeting at p = {meet:.6e} Pa, p-intercept {:.6e} Pa",
+            l1.a,
+            l1.b,
+            l2.a,
+            l2.b,
+            l2.p_intercept()
+        );
+    }
+    let use_two = match fit {
+        "bilinear" => true,
+        "linear" => false,
+        _ => two.is_some_and(|(l1, l2, _)| pts.len() >= 5 && l1.b > 0.0 && l2.b < 0.0),
+    };
+    let mut series = vec![Series {
+        name: "C*".into(),
+        points: pts.iter().map(|p| (p.0 / 1e6, p.1 / 1e6)).collect(),
+    }];
+    let p_star = if use_two {
+        let (l1, l2, meet) =
+            two.ok_or_else(|| bad("a two-line fit needs at least 4 yield points (2 per line)"))?;
+        let pmin = pts.iter().map(|p| p.0).fold(f64::INFINITY, f64::min);
+        let ps = l2.p_intercept();
+        series.push(Series {
+            name: "fit".into(),
+            points: vec![
+                (pmin / 1e6, (l1.a + l1.b * pmin) / 1e6),
+                (meet / 1e6, (l1.a + l1.b * meet) / 1e6),
+                (ps / 1e6, 0.0),
+            ],
+        });
+        ps
+    } else {
+        let l = lin.ok_or_else(|| {
+            bad("the envelope needs at least 2 yield points with different p for a fit")
+        })?;
+        let pmin = pts.iter().map(|p| p.0).fold(f64::INFINITY, f64::min);
+        let ps = l.p_intercept();
+        series.push(Series {
+            name: "fit".into(),
+            points: vec![(pmin / 1e6, (l.a + l.b * pmin) / 1e6), (ps / 1e6, 0.0)],
+        });
+        ps
+    };
+    let chart = Chart {
+        title: "Yield envelope".into(),
+        x_label: "p (MPa)".into(),
+        y_label: "q (MPa)".into(),
+        series,
+        vlines: Vec::new(),
+    };
+    plot_or_warn(&a.out.join("envelope.png"), &chart);
+    println!("P*: {p_star:.6e}");
+    Ok(())
 }
