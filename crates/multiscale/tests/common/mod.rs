@@ -9,7 +9,7 @@ use std::sync::OnceLock;
 
 /// Bond strength of the test cell (Pa): low, so that bonds break within a
 /// few 0.1 % load steps.
-pub const TEST_COHESION: f64 = 2e8;
+pub const TEST_COHESION: f64 = 2e7;
 
 /// The small cemented test cell.
 pub fn small_cell() -> &'static Rve {
@@ -21,6 +21,26 @@ pub fn small_cell() -> &'static Rve {
             ..Material::default()
         };
         lattice_cell(&LatticeCell::default(), material, DemSettings::default())
+    })
+}
+
+/// A cemented cell on the perfect hexagonal lattice (equal radii, no
+/// jitter): mirror-symmetric about x and y, so its stress is isotropic with
+/// σ_xy = 0 (round-off) and stays free of shear under a diagonal ∇Δu.
+pub fn symmetric_cell() -> &'static Rve {
+    static CELL: OnceLock<Rve> = OnceLock::new();
+    CELL.get_or_init(|| {
+        let material = Material {
+            normal_cohesion: TEST_COHESION,
+            shear_cohesion: TEST_COHESION,
+            ..Material::default()
+        };
+        let spec = LatticeCell {
+            radius_spread: 0.0,
+            jitter: 0.0,
+            ..LatticeCell::default()
+        };
+        lattice_cell(&spec, material, DemSettings::default())
     })
 }
 
