@@ -42,8 +42,15 @@ pub enum Command {
     Rve(RveCommand),
     /// Figures and summary of a finished run.
     Report {
-        /// The run folder.
-        run_dir: PathBuf,
+        /// The run folder (writes RUN_DIR/report.md and RUN_DIR/figures/).
+        #[arg(required_unless_present = "compare")]
+        run_dir: Option<PathBuf>,
+        /// Overlay two runs (e.g. the mesh study, paper Fig. 23).
+        #[arg(long, num_args = 2, value_names = ["RUN_A", "RUN_B"], conflicts_with = "run_dir")]
+        compare: Option<Vec<PathBuf>>,
+        /// Output folder of `--compare` (default RUN_A/compare).
+        #[arg(long, requires = "compare")]
+        out: Option<PathBuf>,
     },
     /// Benchmarks; each prints its headline figure on its last line.
     #[command(subcommand)]

@@ -3,6 +3,7 @@
 mod cli;
 mod commands;
 mod output;
+mod report;
 
 use clap::Parser;
 use cli::{Cli, Command};
@@ -34,7 +35,11 @@ fn main() {
             "run (the multiscale run, issue 5)",
             &out.unwrap_or_default(),
         ),
-        Command::Report { run_dir } => commands::not_yet("report (issue 6)", &run_dir),
+        Command::Report {
+            run_dir,
+            compare,
+            out,
+        } => report::run(run_dir, compare, out),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");
