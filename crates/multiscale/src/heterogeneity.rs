@@ -358,7 +358,9 @@ fn scaled(mean: [f64; 2], cv: f64, z: &[f64]) -> Result<Vec<[f64; 2]>, Multiscal
         .map(|(g, &z)| {
             let f = 1.0 + cv * z;
             let c = [mean[0] * f, mean[1] * f];
-            if (mean[0] > 0.0 && !(c[0] > 0.0)) || (mean[1] > 0.0 && !(c[1] > 0.0)) {
+            // A factor ≤ 0 (or NaN) is only harmless when no bond has strength.
+            let positive = f > 0.0 || (mean[0] <= 0.0 && mean[1] <= 0.0);
+            if !positive {
                 return Err(MultiscaleError::NonPositiveStrength {
                     gauss_point: g,
                     value: c[0].min(c[1]),

@@ -14,6 +14,12 @@
 //! - D = [`homogenize::tangent`], the contact-stiffness (affine) tangent,
 //!   already given for tension-positive stress: dσ_ij = D\[(2i+j, 2k+l)\] dG_kl.
 //!
+//! An exactly zero G leaves the cell as committed (no DEM step, instead of
+//! the 2-step minimum): the solver's start-up evaluation at G = 0, and the
+//! same evaluation after a restart from a checkpoint, then return the
+//! committed stress and tangent bitwise, which is what an uninterrupted
+//! run holds as its converged response.
+//!
 //! [`BatchMaterial::commit`] swaps trial and committed cells (no copy), adds
 //! sym G to the accumulated strain and starts a new debonding increment
 //! ([`Rve::mark_increment`]).
@@ -358,7 +364,11 @@ impl BatchMaterial for DemMaterial {
             .enumerate()
             .for_each(|(g, ((trial, steps), out))| {
                 trial.restore_from(&committed[g]);
-                *steps = STEPPER.with_borrow_mut(|st| st.apply_increment(trial, &grad_du[g]));
+                *steps = if grad_du[g] == Matrix2::zeros() {
+                    0
+                } else {
+                    STEPPER.with_borrow_mut(|st| st.apply_increment(trial, &grad_du[g]))
+                };
                 *out = MaterialResponse {
                     stress: -homogenize::stress(trial),
                     tangent: homogenize::tangent(trial),

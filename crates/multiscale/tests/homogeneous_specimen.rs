@@ -230,20 +230,21 @@ fn breaking_cells_replay_bitwise() {
 }
 
 /// The solver's first evaluation at ∇Δu = 0 gives the template's stress
-/// (the consolidated state) back, so the specimen starts in equilibrium.
+/// and tangent back exactly (no DEM step), so the specimen starts in
+/// equilibrium and a restart reads the committed response bitwise.
 #[test]
 fn zero_increment_returns_the_consolidated_stress() {
     let template = common::small_cell();
     let mut mat = DemMaterial::new(vec![template.clone(); 3]);
     let mut out = vec![MaterialResponse::zeros(); 3];
     mat.evaluate(&[Matrix2::zeros(); 3], &mut out).unwrap();
-    let s0 = homogenize::stress(template);
     for r in &out {
-        let rel = max_abs(&(r.stress + s0)) / max_abs(&s0);
-        println!("relative change of the stress over the 2 steps of a zero increment: {rel:.3e}");
-        assert!(rel < 1e-6);
+        assert_eq!(r.stress, -homogenize::stress(template));
+        assert_eq!(r.tangent, homogenize::tangent(template));
     }
-    assert_eq!(mat.last_evaluation_steps(), &[2, 2, 2]);
+    assert_eq!(mat.last_evaluation_steps(), &[0, 0, 0]);
+    mat.commit();
+    assert_eq!(mat.cell(1), template);
     // Non-finite output is reported with the Gauss point.
     let mut bad = DemMaterial::new(vec![template.clone(); 2]);
     let g = [Matrix2::zeros(), Matrix2::new(f64::NAN, 0.0, 0.0, 0.0)];
