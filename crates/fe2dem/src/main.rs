@@ -1,9 +1,11 @@
 //! The `fe2dem` binary. Exit status: 0 success, 2 bad input, 1 other failure.
 
+mod case;
 mod cli;
 mod commands;
 mod output;
 mod report;
+mod run;
 
 use clap::Parser;
 use cli::{Cli, Command};
@@ -11,8 +13,11 @@ use cli::{Cli, Command};
 fn main() {
     let cli = Cli::parse();
     let level = match cli.verbose {
-        0 => tracing::Level::INFO,
-        1 => tracing::Level::DEBUG,
+        // Library diagnostics (Newton sub-step cuts …) go to run.log; the
+        // terminal shows the progress bar and results unless asked.
+        0 => tracing::Level::ERROR,
+        1 => tracing::Level::INFO,
+        2 => tracing::Level::DEBUG,
         _ => tracing::Level::TRACE,
     };
     tracing_subscriber::fmt()
@@ -23,18 +28,13 @@ fn main() {
     let result = match cli.command {
         Command::Rve(c) => commands::rve::run(c),
         Command::Bench(c) => commands::bench::run(c),
-        Command::Demo { out } => {
-            println!(
-                "fe2dem demo: the multiscale demo (Case I, reduced) arrives with the run issue (issue 5); \
-                 it will write to {}. Meanwhile: `fe2dem rve info --material M.toml FILE.xyr`, `fe2dem bench dem`.",
-                out.display()
-            );
-            Ok(())
-        }
-        Command::Run { out, .. } => commands::not_yet(
-            "run (the multiscale run, issue 5)",
-            &out.unwrap_or_default(),
-        ),
+        Command::Demo { out } => run::demo(&out),
+        Command::Run {
+            case,
+            out,
+            threads,
+            resume,
+        } => run::run_command(&case, out, threads, resume),
         Command::Report {
             run_dir,
             compare,

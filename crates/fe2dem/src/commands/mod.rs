@@ -48,11 +48,6 @@ pub fn bad(msg: impl Into<String>) -> anyhow::Error {
     anyhow::Error::new(BadInput(msg.into()))
 }
 
-/// A command that arrives with a later issue.
-pub fn not_yet(what: &str, _out: &Path) -> anyhow::Result<()> {
-    anyhow::bail!("`{what}` is not implemented yet in this version")
-}
-
 /// Read a material file; if it does not set `material.thickness`, adopt
 /// `thickness` (the packing's) so that only an explicit mismatch is an error.
 pub fn read_material(path: &Path, thickness: Option<f64>) -> anyhow::Result<MaterialFile> {

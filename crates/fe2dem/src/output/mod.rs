@@ -1,3 +1,4 @@
 //! Output writers: figures (PNG/SVG).
 
 pub mod plot;
+pub mod vtk;

@@ -1,0 +1,412 @@
+//! Case files (TOML): one serde struct per table, unknown keys rejected with
+//! the key and its line. The struct docs are the reference of the format;
+//! `cases/*.toml` are commented examples.
+//!
+//! ```toml
+//! name = "case-I"                 # default: the file's stem
+//! table2_case = "I"               # optional: the paper's case, for the report
+//! seed = 1                        # provenance; heterogeneity seeds are in [heterogeneity]
+//! [specimen]                      # width, height (m), nx, ny
+//! [loading]                       # kind = "biaxial", confining_pressure, strain_per_step, axial_strain
+//! [cell]                          # packing = "FILE.pack" | "FILE.xyr" | "builtin:yade-rve-A"; consolidate
+//! [material] / [dem]              # overrides of the packing's settings (SPEC §6 names)
+//! [heterogeneity]                 # kind = "homogeneous" | "gaussian" | "weak_points" | "correlated"
+//! [newton]                        # criterion, tolerance, max_iterations, max_cuts
+//! [output]                        # every, checkpoint_every, history_points, snapshot_points, snapshot_every
+//! ```
+
+use dem::material::{DemSettings, Material, key_line, toml_error};
+use multiscale::heterogeneity::Heterogeneity;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// A whole case file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Case {
+    /// Name of the case (the default output folder is `runs/<name>`).
+    #[serde(default)]
+    pub name: String,
+    /// One line saying what the case is.
+    #[serde(default)]
+    pub description: String,
+    /// The paper's case (Table 2: "I" … "XIII"), if this is one; the report
+    /// then sets its numbers beside the paper's.
+    #[serde(default)]
+    pub table2_case: Option<String>,
+    /// Provenance seed (recorded; the heterogeneity has its own seed).
+    #[serde(default)]
+    pub seed: u64,
+    /// The specimen and its mesh.
+    #[serde(default)]
+    pub specimen: Specimen,
+    /// The loading.
+    pub loading: Loading,
+    /// The DEM cell put at every Gauss point.
+    pub cell: CellSource,
+    /// Overrides of the packing's `[material]` (SPEC §6 names); absent: the packing's own.
+    #[serde(default)]
+    pub material: Option<Material>,
+    /// Overrides of the packing's `[dem]` settings.
+    #[serde(default)]
+    pub dem: Option<DemSettings>,
+    /// Bond-strength heterogeneity.
+    #[serde(default)]
+    pub heterogeneity: Heterogeneity,
+    /// Newton–Raphson settings.
+    #[serde(default)]
+    pub newton: NewtonTable,
+    /// What to write and how often.
+    #[serde(default)]
+    pub output: OutputTable,
+}
+
+/// `[specimen]`: a rectangle lx × ly meshed with nx × ny Q8 elements.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Specimen {
+    /// `width` lx (m); the paper's 0.05.
+    pub width: f64,
+    /// `height` ly (m); the paper's 0.05.
+    pub height: f64,
+    /// `nx` elements across (14 in the paper, 28 in the mesh study).
+    pub nx: usize,
+    /// `ny` elements up.
+    pub ny: usize,
+}
+
+impl Default for Specimen {
+    fn default() -> Self {
+        Self {
+            width: 0.05,
+            height: 0.05,
+            nx: 14,
+            ny: 14,
+        }
+    }
+}
+
+/// `[loading]`: the drained biaxial test of the paper (Fig. 4).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Loading {
+    /// `kind`: "biaxial" (bottom smooth, top displacement-controlled, sides at σ3).
+    pub kind: LoadingKind,
+    /// `confining_pressure` σ3 (Pa, compression positive).
+    pub confining_pressure: f64,
+    /// `strain_per_step` Δε1 per load step (default 1e-3, the original's 0.1 %).
+    #[serde(default = "default_strain_per_step")]
+    pub strain_per_step: f64,
+    /// `axial_strain`: the final ε1 (the number of steps is axial_strain / strain_per_step, rounded).
+    pub axial_strain: f64,
+}
+
+fn default_strain_per_step() -> f64 {
+    1e-3
+}
+
+/// Loading kinds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LoadingKind {
+    /// Drained biaxial compression.
+    Biaxial,
+}
+
+/// `[cell]`: where the cell comes from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CellSource {
+    /// `packing`: a `.pack` or `.xyr` file (relative to the case file), or
+    /// `builtin:yade-rve-A` (the YADE type-A cell at 10 MPa, 691 disks).
+    pub packing: String,
+    /// `consolidate`: bring the cell isotropically (servo, bonds intact) to
+    /// σ3 before the run (default true; the specimen must start in
+    /// equilibrium with every cell at σ3).
+    #[serde(default = "yes")]
+    pub consolidate: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// `[newton]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NewtonTable {
+    /// `criterion`: "displacement" (‖δu‖/‖Δu‖, the original's), "force" or "both".
+    pub criterion: CriterionKind,
+    /// `tolerance` of the displacement ratio (default 1e-2, the original's).
+    pub tolerance: f64,
+    /// `force_tolerance` of the force ratio (default 1e-3).
+    pub force_tolerance: f64,
+    /// `max_iterations` per (sub-)step before it is cut.
+    pub max_iterations: usize,
+    /// `max_cuts`: the smallest sub-step is 2^−max_cuts of a step.
+    pub max_cuts: usize,
+}
+
+impl Default for NewtonTable {
+    fn default() -> Self {
+        Self {
+            criterion: CriterionKind::Displacement,
+            tolerance: 1e-2,
+            force_tolerance: 1e-3,
+            max_iterations: 25,
+            max_cuts: 6,
+        }
+    }
+}
+
+/// Convergence criteria.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CriterionKind {
+    /// ‖δu‖/‖Δu‖ < tolerance.
+    Displacement,
+    /// ‖R‖/‖f‖ < force_tolerance.
+    Force,
+    /// Both.
+    Both,
+}
+
+/// `[output]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputTable {
+    /// `every`: write Gauss-point fields (VTU + CSV) every k load steps (and the last).
+    pub every: usize,
+    /// `checkpoint_every`: write a checkpoint every k load steps (and the last).
+    pub checkpoint_every: usize,
+    /// `history_points`: coordinates (m); the nearest Gauss points get CSV histories.
+    pub history_points: Vec<[f64; 2]>,
+    /// `snapshot_points`: coordinates (m); the nearest Gauss points get `.pack` snapshots.
+    pub snapshot_points: Vec<[f64; 2]>,
+    /// `snapshot_every`: snapshot those cells every k load steps (and the last).
+    pub snapshot_every: usize,
+}
+
+impl Default for OutputTable {
+    fn default() -> Self {
+        Self {
+            every: 1,
+            checkpoint_every: 1,
+            history_points: vec![[0.025, 0.025]],
+            snapshot_points: vec![[0.025, 0.025]],
+            snapshot_every: 10,
+        }
+    }
+}
+
+/// A case-file error: names the file, the key and its line.
+fn key_err(text: &str, source: &str, table: &str, key: &str, reason: String) -> anyhow::Error {
+    crate::commands::BadInput(
+        dem::material::key_error(text, source, table, key, reason).to_string(),
+    )
+    .into()
+}
+
+impl Case {
+    /// Parse a case file's text; `source` names it in errors. Defaults are
+    /// resolved (the name defaults to `stem`).
+    pub fn parse(text: &str, source: &str, stem: &str) -> anyhow::Result<Case> {
+        let mut case: Case = toml::from_str(text)
+            .map_err(|e| crate::commands::BadInput(toml_error(text, source, &e).to_string()))?;
+        if case.name.is_empty() {
+            case.name = stem.to_string();
+        }
+        case.validate(text, source)?;
+        Ok(case)
+    }
+
+    /// Read a case file.
+    pub fn load(path: &Path) -> anyhow::Result<Case> {
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            crate::commands::BadInput(format!(
+                "{}: cannot read the case file: {e}",
+                path.display()
+            ))
+        })?;
+        let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("case");
+        Case::parse(&text, &path.display().to_string(), stem)
+    }
+
+    fn validate(&self, text: &str, source: &str) -> anyhow::Result<()> {
+        let s = &self.specimen;
+        let pos = |v: f64| v.is_finite() && v > 0.0;
+        if !pos(s.width) {
+            return Err(key_err(
+                text,
+                source,
+                "specimen",
+                "width",
+                format!("must be > 0 (m), found {}", s.width),
+            ));
+        }
+        if !pos(s.height) {
+            return Err(key_err(
+                text,
+                source,
+                "specimen",
+                "height",
+                format!("must be > 0 (m), found {}", s.height),
+            ));
+        }
+        if s.nx == 0 || s.nx > 1000 {
+            return Err(key_err(
+                text,
+                source,
+                "specimen",
+                "nx",
+                format!("must be in 1..=1000, found {}", s.nx),
+            ));
+        }
+        if s.ny == 0 || s.ny > 1000 {
+            return Err(key_err(
+                text,
+                source,
+                "specimen",
+                "ny",
+                format!("must be in 1..=1000, found {}", s.ny),
+            ));
+        }
+        let l = &self.loading;
+        if !(l.confining_pressure.is_finite() && l.confining_pressure > 0.0) {
+            return Err(key_err(
+                text,
+                source,
+                "loading",
+                "confining_pressure",
+                format!(
+                    "must be > 0 (Pa, compression positive), found {}",
+                    l.confining_pressure
+                ),
+            ));
+        }
+        if !(l.strain_per_step.is_finite() && l.strain_per_step > 0.0 && l.strain_per_step < 0.05) {
+            return Err(key_err(
+                text,
+                source,
+                "loading",
+                "strain_per_step",
+                format!("must be in (0, 0.05), found {}", l.strain_per_step),
+            ));
+        }
+        if !(l.axial_strain.is_finite()
+            && l.axial_strain >= l.strain_per_step
+            && l.axial_strain < 0.5)
+        {
+            return Err(key_err(
+                text,
+                source,
+                "loading",
+                "axial_strain",
+                format!(
+                    "must be in [strain_per_step, 0.5), found {}",
+                    l.axial_strain
+                ),
+            ));
+        }
+        if let Some(m) = &self.material
+            && let Err((key, reason)) = m.validate()
+        {
+            return Err(key_err(text, source, "material", key, reason));
+        }
+        if let Some(d) = &self.dem
+            && let Err((key, reason)) = d.validate()
+        {
+            return Err(key_err(text, source, "dem", key, reason));
+        }
+        if let Err(e) = self.heterogeneity.validate() {
+            return Err(key_err(
+                text,
+                source,
+                "heterogeneity",
+                "kind",
+                e.to_string(),
+            ));
+        }
+        let n = &self.newton;
+        if !(n.tolerance.is_finite() && n.tolerance > 0.0 && n.tolerance < 1.0) {
+            return Err(key_err(
+                text,
+                source,
+                "newton",
+                "tolerance",
+                format!("must be in (0, 1), found {}", n.tolerance),
+            ));
+        }
+        if !(n.force_tolerance.is_finite() && n.force_tolerance > 0.0 && n.force_tolerance < 1.0) {
+            return Err(key_err(
+                text,
+                source,
+                "newton",
+                "force_tolerance",
+                format!("must be in (0, 1), found {}", n.force_tolerance),
+            ));
+        }
+        if n.max_iterations == 0 {
+            return Err(key_err(
+                text,
+                source,
+                "newton",
+                "max_iterations",
+                "must be at least 1".into(),
+            ));
+        }
+        let o = &self.output;
+        for (key, v) in [
+            ("every", o.every),
+            ("checkpoint_every", o.checkpoint_every),
+            ("snapshot_every", o.snapshot_every),
+        ] {
+            if v == 0 {
+                return Err(key_err(
+                    text,
+                    source,
+                    "output",
+                    key,
+                    "must be at least 1".into(),
+                ));
+            }
+        }
+        if key_line(text, "", "cell").is_some() {
+            // `cell = …` as a plain key instead of a table is caught by serde; nothing to do.
+        }
+        Ok(())
+    }
+
+    /// Number of load steps: round(axial_strain / strain_per_step).
+    pub fn steps(&self) -> usize {
+        (self.loading.axial_strain / self.loading.strain_per_step)
+            .round()
+            .max(1.0) as usize
+    }
+
+    /// The Newton settings for the FEM solver.
+    pub fn newton_settings(&self) -> fem::NewtonSettings {
+        let n = &self.newton;
+        let criterion = match n.criterion {
+            CriterionKind::Displacement => fem::Criterion::Displacement { tol: n.tolerance },
+            CriterionKind::Force => fem::Criterion::Force {
+                tol: n.force_tolerance,
+            },
+            CriterionKind::Both => fem::Criterion::Both {
+                displacement: n.tolerance,
+                force: n.force_tolerance,
+            },
+        };
+        fem::NewtonSettings {
+            criterion,
+            max_iterations: n.max_iterations,
+            max_cuts: n.max_cuts,
+            ..Default::default()
+        }
+    }
+
+    /// The case as run, every default resolved, as TOML.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).unwrap_or_else(|e| format!("# could not serialise the case: {e}\n"))
+    }
+}

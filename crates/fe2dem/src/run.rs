@@ -1,0 +1,649 @@
+//! `fe2dem run` and `fe2dem demo`: the coupled multiscale run with its
+//! outputs (SPEC §5), checkpoints and resume.
+//!
+//! Output folder: `case.toml` (the case as run, every default resolved,
+//! with the code version), `run.log` (convergence tables), `global.csv`,
+//! `timings.csv`, `gauss/step_NNNN.csv` and `fields/step_NNNN.vtu` +
+//! `fields.pvd` every `output.every` steps, `history/gp_G.csv` for the
+//! chosen Gauss points, `cells/gp_G_step_NNNN.pack` snapshots, and
+//! `checkpoint.bin` (magic, version, zstd(postcard(state))) every
+//! `output.checkpoint_every` steps. Files compared between runs (CSV, VTU)
+//! carry no wall time, date or host.
+
+use crate::case::Case;
+use crate::commands::{BadInput, load_packing};
+use crate::output::vtk;
+use anyhow::{Context, bail};
+use dem::Rve;
+use fem::FemState;
+use multiscale::{BiaxialConfig, BiaxialRun, DemState, GaussPointOutput, StepRow};
+use nalgebra::Matrix2;
+use serde::{Deserialize, Serialize};
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// The built-in demo case (a reduced Case I).
+pub const DEMO_CASE: &str = include_str!("../../../cases/demo.toml");
+
+const CHECKPOINT_MAGIC: &[u8; 8] = b"FE2DEMCK";
+const CHECKPOINT_VERSION: u32 = 1;
+
+/// Everything needed to continue a run.
+#[derive(Serialize, Deserialize)]
+struct Checkpoint {
+    case: Case,
+    fem: FemState,
+    dem: DemState,
+    rows: Vec<StepRow>,
+    /// CSV lines of every history file so far.
+    histories: Vec<Vec<String>>,
+    /// (ε1, file) of the VTU series so far.
+    pvd: Vec<(f64, String)>,
+}
+
+fn save_checkpoint(path: &Path, ck: &Checkpoint) -> anyhow::Result<()> {
+    let raw = postcard::to_allocvec(ck).context("encoding the checkpoint")?;
+    let body = zstd::encode_all(&raw[..], 3).context("compressing the checkpoint")?;
+    let tmp = path.with_extension("bin.tmp");
+    let mut f =
+        std::fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
+    f.write_all(CHECKPOINT_MAGIC)?;
+    f.write_all(&CHECKPOINT_VERSION.to_le_bytes())?;
+    f.write_all(&body)?;
+    f.sync_all()?;
+    drop(f);
+    std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
+
+fn load_checkpoint(path: &Path) -> anyhow::Result<Checkpoint> {
+    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    if bytes.len() < 12 || &bytes[..8] != CHECKPOINT_MAGIC {
+        return Err(BadInput(format!("{}: not an fe2dem checkpoint", path.display())).into());
+    }
+    let v = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]);
+    if v != CHECKPOINT_VERSION {
+        return Err(BadInput(format!(
+            "{}: checkpoint version {v}, this build reads version {CHECKPOINT_VERSION}",
+            path.display()
+        ))
+        .into());
+    }
+    let raw = zstd::decode_all(&bytes[12..])
+        .with_context(|| format!("{}: corrupt checkpoint", path.display()))?;
+    postcard::from_bytes(&raw).with_context(|| format!("{}: corrupt checkpoint", path.display()))
+}
+
+/// The per-Gauss-point quantities written to `gauss/*.csv`, histories and VTU.
+pub const GAUSS_COLUMNS: [&str; 20] = [
+    "eps_v",
+    "eps_q",
+    "gamma",
+    "eps_xx",
+    "eps_yy",
+    "eps_xy",
+    "sigma_xx",
+    "sigma_yy",
+    "sigma_xy",
+    "p",
+    "q",
+    "porosity",
+    "coordination",
+    "fabric_c",
+    "fabric_t",
+    "theta",
+    "debond_step",
+    "debond_total",
+    "cn",
+    "unbalanced",
+];
+
+/// Gauss-point quantities (compression positive): ε_v = tr ε, ε_q = √(2 e:e)
+/// with e = ε − ½ tr ε I (2D deviator), γ = 2|ε_xy|, p = ½ tr σ,
+/// q = σ1 − σ3 (principal difference).
+pub fn gauss_values(o: &GaussPointOutput) -> [f64; 20] {
+    let e = o.strain;
+    let s = o.stress;
+    let ev = e[(0, 0)] + e[(1, 1)];
+    let dev = e - Matrix2::identity() * (0.5 * ev);
+    let eq = (2.0 * dev.iter().map(|v| v * v).sum::<f64>()).sqrt();
+    let p = 0.5 * (s[(0, 0)] + s[(1, 1)]);
+    let q = 2.0 * (0.25 * (s[(0, 0)] - s[(1, 1)]).powi(2) + s[(0, 1)].powi(2)).sqrt();
+    [
+        ev,
+        eq,
+        2.0 * e[(0, 1)].abs(),
+        e[(0, 0)],
+        e[(1, 1)],
+        e[(0, 1)],
+        s[(0, 0)],
+        s[(1, 1)],
+        s[(0, 1)],
+        p,
+        q,
+        o.porosity,
+        o.coordination,
+        o.fabric_compressive,
+        o.fabric_tensile,
+        o.mean_rotation,
+        o.debond_load_step.total() as f64,
+        o.debond_total.total() as f64,
+        o.normal_cohesion,
+        o.unbalanced,
+    ]
+}
+
+fn csv_num(out: &mut String, v: f64) {
+    let _ = write!(out, "{v:e}");
+}
+
+fn global_csv(rows: &[StepRow]) -> String {
+    let mut s = String::from(
+        "step,eps1,eps3,eps_v,porosity,sigma1,sigma3,p,q,debonded_total,debonded_step,newton_iterations,debonded_tension_step,debonded_shear_step,cuts\n",
+    );
+    for r in rows {
+        let _ = write!(s, "{},", r.step);
+        for v in [
+            r.eps1,
+            r.eps3,
+            r.eps_v,
+            r.mean_porosity,
+            r.sigma1,
+            r.sigma3,
+            0.5 * (r.sigma1 + r.sigma3),
+            r.q,
+        ] {
+            csv_num(&mut s, v);
+            s.push(',');
+        }
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{},{}",
+            r.debond_total.total(),
+            r.debond_step.total(),
+            r.newton_iterations,
+            r.debond_step.tension,
+            r.debond_step.shear,
+            r.cuts
+        );
+    }
+    s
+}
+
+fn nearest_gauss(points: &[[f64; 2]], target: [f64; 2]) -> usize {
+    let mut best = (f64::INFINITY, 0);
+    for (g, x) in points.iter().enumerate() {
+        let d = (x[0] - target[0]).powi(2) + (x[1] - target[1]).powi(2);
+        if d < best.0 {
+            best = (d, g);
+        }
+    }
+    best.1
+}
+
+/// Options of one run.
+pub struct RunOptions {
+    /// Output folder.
+    pub out: PathBuf,
+    /// Worker threads (None: all cores).
+    pub threads: Option<usize>,
+    /// Continue from `out/checkpoint.bin`.
+    pub resume: bool,
+    /// Directory that relative packing paths are resolved against.
+    pub base_dir: PathBuf,
+    /// Stop after this many load steps of this invocation (testing kill-and-resume).
+    pub max_steps_this_call: Option<usize>,
+}
+
+/// Load the cell named by the case and bring it to σ3 if asked.
+fn template_cell(case: &Case, base: &Path, log: &mut Log) -> anyhow::Result<Rve> {
+    let spec = &case.cell.packing;
+    let mut rve = if spec == "builtin:yade-rve-A" {
+        crate::commands::bench::reference_cell()?
+    } else {
+        let p = base.join(spec);
+        if !p.exists() {
+            return Err(BadInput(format!("[cell] packing: {} does not exist", p.display())).into());
+        }
+        load_packing(&p, None)?
+    };
+    let mut mat = rve.material;
+    let mut dem_settings = rve.dem;
+    if let Some(m) = case.material {
+        mat = m;
+    }
+    if let Some(d) = case.dem {
+        dem_settings = d;
+    }
+    if (mat.thickness - rve.material.thickness).abs() > 1e-12 {
+        return Err(BadInput(format!(
+            "[material] thickness {} m differs from the packing's {} m",
+            mat.thickness, rve.material.thickness
+        ))
+        .into());
+    }
+    let cohesion_changed = mat.normal_cohesion != rve.material.normal_cohesion
+        || mat.shear_cohesion != rve.material.shear_cohesion;
+    rve.set_material(mat, dem_settings);
+    if cohesion_changed {
+        rve.set_cohesion(mat.normal_cohesion, mat.shear_cohesion);
+    }
+    if case.cell.consolidate {
+        let s3 = case.loading.confining_pressure;
+        let mut st = dem::Stepper::new();
+        let settings = dem::control::ServoSettings {
+            tol_unbalanced: 1e-3,
+            ..Default::default()
+        };
+        let t = Instant::now();
+        let rep = dem::control::isotropic(&mut rve, &mut st, s3, settings)
+            .map_err(|e| anyhow::anyhow!("consolidating the cell to sigma3 = {s3:e} Pa: {e}"))?;
+        log.line(&format!(
+            "cell consolidated to sigma3 = {s3:e} Pa: {:?} ({:.1} s)",
+            rep,
+            t.elapsed().as_secs_f64()
+        ));
+    }
+    rve.mark_increment();
+    Ok(rve)
+}
+
+/// The run log (`run.log`), also echoed to stderr at `info`.
+pub struct Log {
+    file: std::fs::File,
+}
+
+impl Log {
+    fn open(path: &Path, append: bool) -> anyhow::Result<Self> {
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .append(append)
+            .write(true)
+            .truncate(!append)
+            .open(path)
+            .with_context(|| format!("opening {}", path.display()))?;
+        Ok(Self { file })
+    }
+
+    fn line(&mut self, s: &str) {
+        let _ = writeln!(self.file, "{s}");
+        eprintln!("{s}");
+    }
+
+    fn quiet(&mut self, s: &str) {
+        let _ = writeln!(self.file, "{s}");
+    }
+}
+
+/// Run a case into `opts.out`.
+pub fn run_case(case: Case, opts: &RunOptions) -> anyhow::Result<()> {
+    let pool = {
+        let mut b = rayon::ThreadPoolBuilder::new();
+        if let Some(n) = opts.threads {
+            if n == 0 {
+                bail!(BadInput("--threads must be at least 1".into()));
+            }
+            b = b.num_threads(n);
+        }
+        b.build()?
+    };
+    pool.install(|| run_in_pool(case, opts))
+}
+
+fn run_in_pool(case: Case, opts: &RunOptions) -> anyhow::Result<()> {
+    let out = &opts.out;
+    for d in ["", "gauss", "fields", "history", "cells"] {
+        std::fs::create_dir_all(out.join(d))
+            .with_context(|| format!("creating {}", out.join(d).display()))?;
+    }
+    let ck_path = out.join("checkpoint.bin");
+    let resuming = opts.resume && ck_path.exists();
+    if opts.resume && !resuming {
+        return Err(BadInput(format!("--resume: no checkpoint at {}", ck_path.display())).into());
+    }
+    let mut log = Log::open(&out.join("run.log"), resuming)?;
+    let mut timings = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(out.join("timings.csv"))
+        .context("opening timings.csv")?;
+    let config = BiaxialConfig {
+        width: case.specimen.width,
+        height: case.specimen.height,
+        nx: case.specimen.nx,
+        ny: case.specimen.ny,
+        confining_pressure: case.loading.confining_pressure,
+        strain_increment: case.loading.strain_per_step,
+        steps: case.steps(),
+        newton: case.newton_settings(),
+        heterogeneity: case.heterogeneity.clone(),
+    };
+    let (mut run, mut histories, mut pvd) = if resuming {
+        let ck = load_checkpoint(&ck_path)?;
+        if ck.case != case {
+            return Err(BadInput(
+                "--resume: the case differs from the one the checkpoint was written with".into(),
+            )
+            .into());
+        }
+        log.line(&format!(
+            "resuming after load step {} from {}",
+            ck.fem.step,
+            ck_path.display()
+        ));
+        let run = BiaxialRun::from_state(config, ck.fem, ck.dem, ck.rows)?;
+        (run, ck.histories, ck.pvd)
+    } else {
+        let mut header = format!(
+            "# fe2dem {} — the case as run (every default resolved)\n",
+            env!("CARGO_PKG_VERSION")
+        );
+        header.push_str(&case.to_toml());
+        std::fs::write(out.join("case.toml"), header).context("writing case.toml")?;
+        let _ = writeln!(timings, "step,wall_seconds,dem_seconds_share");
+        log.line(&format!(
+            "fe2dem {} run of case `{}` into {}",
+            env!("CARGO_PKG_VERSION"),
+            case.name,
+            out.display()
+        ));
+        let template = template_cell(&case, &opts.base_dir, &mut log)?;
+        let run = BiaxialRun::new(config, &template)?;
+        (run, Vec::new(), Vec::new())
+    };
+    let mesh0 = run.solver.mesh().clone();
+    let gps = mesh0.reference_gauss_points();
+    let hist_gp: Vec<usize> = case
+        .output
+        .history_points
+        .iter()
+        .map(|p| nearest_gauss(&gps, *p))
+        .collect();
+    let snap_gp: Vec<usize> = case
+        .output
+        .snapshot_points
+        .iter()
+        .map(|p| nearest_gauss(&gps, *p))
+        .collect();
+    if histories.len() != hist_gp.len() {
+        histories = vec![Vec::new(); hist_gp.len()];
+    }
+    let total = case.steps();
+    log.quiet(&format!(
+        "{} Gauss points ({}x{} Q8), {} disks per cell, {} load steps of {:e}; history points {:?}, snapshots {:?}",
+        mesh0.n_gauss_points(),
+        case.specimen.nx,
+        case.specimen.ny,
+        run.material.cell(0).len(),
+        total,
+        case.loading.strain_per_step,
+        hist_gp,
+        snap_gp
+    ));
+    let bar = indicatif::ProgressBar::new(total as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:30} step {pos}/{len} eta {eta} {msg}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar.set_position(run.steps_done() as u64);
+    let mut done_now = 0usize;
+    let t_run = Instant::now();
+    while !run.finished() {
+        if opts.max_steps_this_call.is_some_and(|m| done_now >= m) {
+            log.line(&format!("stopping after {done_now} load steps as asked"));
+            break;
+        }
+        let t = Instant::now();
+        let row = match run.step() {
+            Ok(r) => r,
+            Err(e) => {
+                bar.abandon();
+                let msg = format!("run failed at load step {}: {e}", run.steps_done() + 1);
+                log.line(&msg);
+                log.line(&format!(
+                    "outputs up to load step {} are kept; resume from the checkpoint after fixing the case",
+                    run.steps_done()
+                ));
+                write_checkpoint(&ck_path, &case, &run, &histories, &pvd)?;
+                bail!(msg);
+            }
+        };
+        done_now += 1;
+        let wall = t.elapsed().as_secs_f64();
+        if let Some(rep) = &run.last_report {
+            log.quiet(&format!("{rep}"));
+        }
+        let step = row.step;
+        let outputs = run.material.outputs();
+        // Histories.
+        for (k, &g) in hist_gp.iter().enumerate() {
+            let mut line = format!("{step},");
+            csv_num(&mut line, row.eps1);
+            push_gauss_row(&mut line, &run, g, &outputs[g]);
+            histories[k].push(line);
+        }
+        let last = run.finished();
+        if step % case.output.every == 0 || last {
+            let (vtu_rel, _) = write_fields(out, &run, step, &outputs)?;
+            pvd.push((row.eps1, vtu_rel));
+            vtk::write_pvd(&out.join("fields.pvd"), &pvd).context("writing fields.pvd")?;
+        }
+        if step % case.output.snapshot_every == 0 || last {
+            for &g in &snap_gp {
+                let p = out
+                    .join("cells")
+                    .join(format!("gp_{g}_step_{step:04}.pack"));
+                dem::packing::save_pack(run.material.cell(g), &p)?;
+            }
+        }
+        std::fs::write(out.join("global.csv"), global_csv(&run.rows))
+            .context("writing global.csv")?;
+        write_histories(out, &hist_gp, &histories)?;
+        if step % case.output.checkpoint_every == 0 || last {
+            write_checkpoint(&ck_path, &case, &run, &histories, &pvd)?;
+        }
+        let _ = writeln!(timings, "{step},{wall:.3}");
+        let msg = format!(
+            "eps1 {:.2}% q {:.2} MPa, {} Newton it, {} cells, debonded {}",
+            100.0 * row.eps1,
+            row.q / 1e6,
+            row.newton_iterations,
+            row.cell_evaluations,
+            row.debond_step.total()
+        );
+        log.quiet(&format!(
+            "step {step}: {msg}, {wall:.2} s, {} DEM steps",
+            row.dem_steps
+        ));
+        bar.set_message(msg);
+        bar.set_position(step as u64);
+    }
+    bar.finish_and_clear();
+    log.line(&format!(
+        "done {} load steps in this call, {:.1} s wall; {} of {} steps complete",
+        done_now,
+        t_run.elapsed().as_secs_f64(),
+        run.steps_done(),
+        total
+    ));
+    Ok(())
+}
+
+fn write_checkpoint(
+    path: &Path,
+    case: &Case,
+    run: &BiaxialRun,
+    histories: &[Vec<String>],
+    pvd: &[(f64, String)],
+) -> anyhow::Result<()> {
+    let ck = Checkpoint {
+        case: case.clone(),
+        fem: run.solver.state.clone(),
+        dem: run.material.state().clone(),
+        rows: run.rows.clone(),
+        histories: histories.to_vec(),
+        pvd: pvd.to_vec(),
+    };
+    save_checkpoint(path, &ck)
+}
+
+fn push_gauss_row(line: &mut String, run: &BiaxialRun, g: usize, o: &GaussPointOutput) {
+    let _ = run;
+    let mesh = run.solver.mesh();
+    let x = mesh.gauss_points()[g];
+    let cells = vtk::gauss_subcells(mesh);
+    for v in [x[0], x[1]] {
+        line.push(',');
+        csv_num(line, v);
+    }
+    for c in &cells[g] {
+        for v in c {
+            line.push(',');
+            csv_num(line, *v);
+        }
+    }
+    for v in gauss_values(o) {
+        line.push(',');
+        csv_num(line, v);
+    }
+}
+
+fn gauss_header(prefix: &str) -> String {
+    let mut h = String::from(prefix);
+    h.push_str("x,y,c0x,c0y,c1x,c1y,c2x,c2y,c3x,c3y");
+    for c in GAUSS_COLUMNS {
+        h.push(',');
+        h.push_str(c);
+    }
+    h.push('\n');
+    h
+}
+
+fn write_histories(out: &Path, gps: &[usize], histories: &[Vec<String>]) -> anyhow::Result<()> {
+    for (k, &g) in gps.iter().enumerate() {
+        let mut s = gauss_header("step,eps1,");
+        for l in &histories[k] {
+            s.push_str(l);
+            s.push('\n');
+        }
+        let p = out.join("history").join(format!("gp_{g}.csv"));
+        std::fs::write(&p, s).with_context(|| format!("writing {}", p.display()))?;
+    }
+    Ok(())
+}
+
+fn write_fields(
+    out: &Path,
+    run: &BiaxialRun,
+    step: usize,
+    outputs: &[GaussPointOutput],
+) -> anyhow::Result<(String, PathBuf)> {
+    let mesh = run.solver.mesh();
+    let xs = mesh.gauss_points();
+    let cells = vtk::gauss_subcells(mesh);
+    let ge = mesh.gauss_per_element();
+    let mut s = gauss_header("g,element,");
+    let values: Vec<[f64; 20]> = outputs.iter().map(gauss_values).collect();
+    for (g, v) in values.iter().enumerate() {
+        let _ = write!(s, "{g},{}", g / ge);
+        for c in xs[g]
+            .iter()
+            .chain(cells[g].iter().flatten())
+            .chain(v.iter())
+        {
+            s.push(',');
+            csv_num(&mut s, *c);
+        }
+        s.push('\n');
+    }
+    let csv_path = out.join("gauss").join(format!("step_{step:04}.csv"));
+    std::fs::write(&csv_path, s).with_context(|| format!("writing {}", csv_path.display()))?;
+    let mut fields: Vec<vtk::Field<'_>> = GAUSS_COLUMNS
+        .iter()
+        .enumerate()
+        .map(|(k, name)| vtk::Field {
+            name,
+            values: values.iter().map(|v| v[k]).collect(),
+        })
+        .collect();
+    fields.push(vtk::Field {
+        name: "debond_step_tension",
+        values: outputs
+            .iter()
+            .map(|o| o.debond_load_step.tension as f64)
+            .collect(),
+    });
+    fields.push(vtk::Field {
+        name: "debond_step_shear",
+        values: outputs
+            .iter()
+            .map(|o| o.debond_load_step.shear as f64)
+            .collect(),
+    });
+    fields.push(vtk::Field {
+        name: "debond_total_tension",
+        values: outputs
+            .iter()
+            .map(|o| o.debond_total.tension as f64)
+            .collect(),
+    });
+    fields.push(vtk::Field {
+        name: "debond_total_shear",
+        values: outputs
+            .iter()
+            .map(|o| o.debond_total.shear as f64)
+            .collect(),
+    });
+    let rel = format!("fields/step_{step:04}.vtu");
+    let vtu = out.join(&rel);
+    vtk::write_vtu(&vtu, mesh, &run.solver.state.displacement, &fields)
+        .with_context(|| format!("writing {}", vtu.display()))?;
+    Ok((rel, vtu))
+}
+
+/// `fe2dem run CASE [--out DIR] [--threads N] [--resume]`.
+pub fn run_command(
+    case_path: &Path,
+    out: Option<PathBuf>,
+    threads: Option<usize>,
+    resume: bool,
+) -> anyhow::Result<()> {
+    let case = Case::load(case_path)?;
+    let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&case.name));
+    let base_dir = case_path
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_default();
+    run_case(
+        case,
+        &RunOptions {
+            out,
+            threads,
+            resume,
+            base_dir,
+            max_steps_this_call: None,
+        },
+    )
+}
+
+/// `fe2dem demo [--out DIR]`: the built-in default case.
+pub fn demo(out: &Path) -> anyhow::Result<()> {
+    let case = Case::parse(DEMO_CASE, "built-in demo case", "demo")?;
+    run_case(
+        case,
+        &RunOptions {
+            out: out.to_path_buf(),
+            threads: None,
+            resume: false,
+            base_dir: PathBuf::new(),
+            max_steps_this_call: None,
+        },
+    )?;
+    println!(
+        "demo written to {} (global.csv, fields.pvd, history/, cells/)",
+        out.display()
+    );
+    Ok(())
+}
