@@ -251,9 +251,14 @@ pub enum Lateral {
     Fixed,
 }
 
+/// Gain of the lateral servo while shearing (the consolidation uses the
+/// settings' gain). The affine stiffness overestimates the relaxed one
+/// several times, so a full affine correction per update does not overshoot.
+pub const LATERAL_GAIN: f64 = 1.0;
+
 /// Integral gain of the lateral servo while shearing (see
-/// [`ServoSettings::integral`]), used when the settings give none.
-pub const LATERAL_INTEGRAL: f64 = 0.05;
+/// [`ServoSettings::integral`]): removes the lag behind the axial loading.
+pub const LATERAL_INTEGRAL: f64 = 0.2;
 
 /// Options of the biaxial test.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -340,9 +345,8 @@ pub fn biaxial(
     };
     let mut settings = opts.servo;
     settings.max_rate = settings.max_rate.max(5.0 * opts.rate);
-    if settings.integral == 0.0 {
-        settings.integral = LATERAL_INTEGRAL;
-    }
+    settings.gain = LATERAL_GAIN;
+    settings.integral = LATERAL_INTEGRAL;
     let mut ctrl = Controller::new([lateral_axis, Axis::Rate(-opts.rate)], settings);
     let origin = Origin::of(rve);
     let mut rows = vec![origin.row(rve)];

@@ -155,8 +155,8 @@ impl Recipe {
         match kind {
             CellType::A => base,
             CellType::B => Recipe {
-                compaction_friction: 5.0,
-                large_fraction: 0.0,
+                compaction_friction: 27.5,
+                large_fraction: 0.0025,
                 ..base
             },
         }
