@@ -126,9 +126,8 @@ fn normal_spring_force_stress_and_tangent() {
     stepper.step(&mut rve);
     for (disk, sign) in [(0usize, -1.0), (1, 1.0)] {
         let m = rve.parts.mass[disk];
-        for c in 0..2 {
-            let want = sign * f_n * n[c] / m * DT;
-            assert!(rel(rve.parts.vel[disk][c], want) < 1e-13);
+        for (v, nc) in rve.parts.vel[disk].iter().zip(n) {
+            assert!(rel(*v, sign * f_n * nc / m * DT) < 1e-13);
         }
         assert_eq!(rve.parts.ang_vel[disk], 0.0);
     }
@@ -164,9 +163,9 @@ fn forces_and_torques_act_at_the_contact_point() {
     let f = [f_n * n[0] + f_s * t[0], f_n * n[1] + f_s * t[1]];
     for (disk, sign, r) in [(0usize, -1.0, R1), (1, 1.0, R2)] {
         let m = rve.parts.mass[disk];
-        for c in 0..2 {
+        for (v, fc) in rve.parts.vel[disk].iter().zip(f) {
             // Round-off of a few products and sums.
-            assert!(rel(rve.parts.vel[disk][c], sign * f[c] / m * DT) < 1e-12);
+            assert!(rel(*v, sign * fc / m * DT) < 1e-12);
         }
         let arm = r - 0.5 * delta;
         let want = -arm * f_s / rve.parts.inertia[disk] * DT;
