@@ -8,7 +8,7 @@
 //! - [`heterogeneity`]: bond-strength fields over the Gauss points
 //!   (homogeneous, position-seeded Gaussian, weak points, correlated).
 //! - [`driver`]: the coupled drained biaxial test, [`run_biaxial`].
-//! - [`lattice_cell`]: a small bonded cell built in code (tests, demos).
+//! - [`mod@lattice_cell`]: a small bonded cell built in code (tests, demos).
 //!
 //! Conventions: the FEM side is tension positive; every output here
 //! ([`GaussPointOutput`], [`StepRow`]) is compression positive.
