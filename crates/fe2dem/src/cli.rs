@@ -36,6 +36,10 @@ pub enum Command {
         /// Continue a killed run from its last checkpoint.
         #[arg(long)]
         resume: bool,
+        /// Stop (as if killed, after writing that step's checkpoint) after N
+        /// load steps of this invocation; for testing restarts.
+        #[arg(long, hide = true)]
+        stop_after: Option<usize>,
     },
     /// Work with single cells (RVEs).
     #[command(subcommand)]

@@ -34,7 +34,8 @@ fn main() {
             out,
             threads,
             resume,
-        } => run::run_command(&case, out, threads, resume),
+            stop_after,
+        } => run::run_command(&case, out, threads, resume, stop_after),
         Command::Report {
             run_dir,
             compare,

@@ -33,7 +33,9 @@ const CHECKPOINT_VERSION: u32 = 1;
 /// Everything needed to continue a run.
 #[derive(Serialize, Deserialize)]
 struct Checkpoint {
-    case: Case,
+    /// The case as TOML (postcard cannot encode the internally tagged
+    /// heterogeneity enum; TOML round-trips it).
+    case_toml: String,
     fem: FemState,
     dem: DemState,
     rows: Vec<StepRow>,
@@ -322,7 +324,8 @@ fn run_in_pool(case: Case, opts: &RunOptions) -> anyhow::Result<()> {
     };
     let (mut run, mut histories, mut pvd) = if resuming {
         let ck = load_checkpoint(&ck_path)?;
-        if ck.case != case {
+        let ck_case: Option<Case> = toml::from_str(&ck.case_toml).ok();
+        if ck_case.as_ref() != Some(&case) {
             return Err(BadInput(
                 "--resume: the case differs from the one the checkpoint was written with".into(),
             )
@@ -479,7 +482,7 @@ fn write_checkpoint(
     pvd: &[(f64, String)],
 ) -> anyhow::Result<()> {
     let ck = Checkpoint {
-        case: case.clone(),
+        case_toml: case.to_toml(),
         fem: run.solver.state.clone(),
         dem: run.material.state().clone(),
         rows: run.rows.clone(),
@@ -609,6 +612,7 @@ pub fn run_command(
     out: Option<PathBuf>,
     threads: Option<usize>,
     resume: bool,
+    stop_after: Option<usize>,
 ) -> anyhow::Result<()> {
     let case = Case::load(case_path)?;
     let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&case.name));
@@ -623,7 +627,7 @@ pub fn run_command(
             threads,
             resume,
             base_dir,
-            max_steps_this_call: None,
+            max_steps_this_call: stop_after,
         },
     )
 }

@@ -1,0 +1,189 @@
+//! The multiscale run as a user drives it: kill-and-resume identity,
+//! thread-count determinism, and case-file typos named with key and line.
+//! A 1×1 mesh (4 Gauss points) of small lattice cells keeps each run to seconds.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_fe2dem"))
+}
+
+fn tmpdir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("fe2dem-run-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A small cemented cell (80 disks) written as `.pack`, and a case using it.
+fn small_case(dir: &Path, steps: usize) -> PathBuf {
+    let rve = multiscale::lattice_cell(
+        &multiscale::LatticeCell::default(),
+        dem::Material::default(),
+        dem::DemSettings {
+            damping: 0.2,
+            ..Default::default()
+        },
+    );
+    dem::packing::save_pack(&rve, &dir.join("cell.pack")).unwrap();
+    let case = format!(
+        r#"name = "small"
+[specimen]
+width = 0.05
+height = 0.05
+nx = 1
+ny = 1
+[loading]
+kind = "biaxial"
+confining_pressure = 10e6
+strain_per_step = 1e-3
+axial_strain = {axial}
+[cell]
+packing = "cell.pack"
+consolidate = true
+[heterogeneity]
+kind = "gaussian"
+cv = 0.05
+seed = 3
+[newton]
+criterion = "force"
+force_tolerance = 1e-3
+[output]
+every = 1
+checkpoint_every = 1
+history_points = [[0.01, 0.01]]
+snapshot_points = [[0.01, 0.01]]
+snapshot_every = 2
+"#,
+        axial = steps as f64 * 1e-3
+    );
+    let p = dir.join("small.toml");
+    std::fs::write(&p, case).unwrap();
+    p
+}
+
+fn run(case: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    let o = bin()
+        .arg("run")
+        .arg(case)
+        .arg("--out")
+        .arg(out)
+        .args(extra)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "run failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    o
+}
+
+/// Files a rerun must reproduce byte for byte (no wall time in them).
+fn compared_files(out: &Path) -> Vec<PathBuf> {
+    let mut v = vec![out.join("global.csv"), out.join("fields.pvd")];
+    for sub in ["gauss", "history", "fields"] {
+        let mut names: Vec<PathBuf> = std::fs::read_dir(out.join(sub))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        names.sort();
+        v.extend(names);
+    }
+    v
+}
+
+fn assert_same_outputs(a: &Path, b: &Path) {
+    let fa = compared_files(a);
+    let fb = compared_files(b);
+    assert_eq!(
+        fa.iter()
+            .map(|p| p.file_name().unwrap().to_owned())
+            .collect::<Vec<_>>(),
+        fb.iter()
+            .map(|p| p.file_name().unwrap().to_owned())
+            .collect::<Vec<_>>()
+    );
+    for (x, y) in fa.iter().zip(&fb) {
+        assert!(
+            std::fs::read(x).unwrap() == std::fs::read(y).unwrap(),
+            "{} differs from {}",
+            x.display(),
+            y.display()
+        );
+    }
+}
+
+#[test]
+fn kill_and_resume_gives_the_uninterrupted_result() {
+    let d = tmpdir("resume");
+    let case = small_case(&d, 4);
+    let full = d.join("full");
+    run(&case, &full, &["--threads", "2"]);
+    let global = std::fs::read_to_string(full.join("global.csv")).unwrap();
+    assert_eq!(global.lines().count(), 5, "{global}");
+    let part = d.join("part");
+    run(&case, &part, &["--threads", "2", "--stop-after", "2"]);
+    assert_eq!(
+        std::fs::read_to_string(part.join("global.csv"))
+            .unwrap()
+            .lines()
+            .count(),
+        3
+    );
+    run(&case, &part, &["--threads", "2", "--resume"]);
+    assert_same_outputs(&full, &part);
+}
+
+#[test]
+fn thread_count_does_not_change_a_bit() {
+    let d = tmpdir("threads");
+    let case = small_case(&d, 3);
+    run(&case, &d.join("t1"), &["--threads", "1"]);
+    run(&case, &d.join("t2"), &["--threads", "2"]);
+    assert_same_outputs(&d.join("t1"), &d.join("t2"));
+}
+
+#[test]
+fn case_typo_names_key_and_line() {
+    let d = tmpdir("typo");
+    let case = small_case(&d, 1);
+    let text = std::fs::read_to_string(&case)
+        .unwrap()
+        .replace("confining_pressure", "confinig_pressure");
+    std::fs::write(&case, text).unwrap();
+    let o = bin()
+        .arg("run")
+        .arg(&case)
+        .arg("--out")
+        .arg(d.join("o"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("confinig_pressure") && err.contains("line 9"),
+        "{err}"
+    );
+}
+
+#[test]
+fn impossible_parameter_is_exit_2() {
+    let d = tmpdir("param");
+    let case = small_case(&d, 1);
+    let text = std::fs::read_to_string(&case)
+        .unwrap()
+        .replace("nx = 1", "nx = 0");
+    std::fs::write(&case, text).unwrap();
+    let o = bin()
+        .arg("run")
+        .arg(&case)
+        .arg("--out")
+        .arg(d.join("o"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("nx") && err.contains("line 5"), "{err}");
+}
