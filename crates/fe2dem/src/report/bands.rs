@@ -1,0 +1,498 @@
+//! Localisation-band detection in a scalar Gauss-point field (ε_q or ε_v)
+//! and each band's tilt, as in the paper's Table 3.
+//!
+//! Method (deterministic, std only):
+//! 1. **Resample** the field onto a square grid (`grid` nodes along the
+//!    longer side of the bounding box). With sub-cell polygons a node takes
+//!    the value of the polygon containing it (nodes in no polygon are outside
+//!    the specimen and ignored); without polygons it takes the nearest
+//!    point's value, if that point is within two mean point spacings.
+//! 2. **Soft threshold**: z = clamp((v − Q_lo) / (Q_hi − Q_lo), 0, 1) with
+//!    Q_lo, Q_hi the `quantile` (0.75) and `top_quantile` (0.99) quantiles
+//!    of the resampled values, so the background is 0 and the band ridges
+//!    are near 1 whatever the field's units.
+//! 3. **Hough/Radon search**: for every line angle θ ∈ (−90°, 90°] in 0.5°
+//!    steps, nodes are binned by their offset ρ = n·x (n = (−sin θ, cos θ),
+//!    bin = grid spacing); the score of a strip of `strip_bins` bins is the
+//!    sum of z over the strip divided by max(nodes in the strip, nodes of a
+//!    strip of 0.8 × the specimen's smaller side) — the mean z along the
+//!    strip, with short corner strips penalised.
+//! 4. **Pick and remove** (matching pursuit): the best strip whose angle is
+//!    ≥ `min_separation_deg` from every band already found is a band if its
+//!    strength (score − mean z of the field) is ≥ `min_strength` and, after
+//!    the first, ≥ `rel_strength` × the first band's strength. Its width is
+//!    the full width at half maximum of the cross-band profile; z is zeroed
+//!    within ± that width of the line before the next search, so a wide band
+//!    cannot reappear as a second band at a nearby angle.
+//! 5. **Refine** each band by a z-weighted principal-axis fit of the nodes
+//!    within ± its width of its line, leaving out the nodes near the other
+//!    bands (a crossing's patch is symmetric about each band's axis), three
+//!    times, re-centring the strip on the fit. The major axis gives the tilt.
+//!
+//! Angles: tilt to the horizontal, counter-clockwise positive, reported in
+//! (−90°, 90°]; σ1 is vertical, so the angle to σ1 is 90° − |tilt|.
+
+/// A scalar field at scattered points, optionally with the sub-cell
+/// polygon each point represents (counter-clockwise corners).
+#[derive(Debug, Clone, Default)]
+pub struct Field {
+    /// Point positions.
+    pub points: Vec<[f64; 2]>,
+    /// Field value per point.
+    pub values: Vec<f64>,
+    /// The polygon (quadrilateral) each point represents, if known.
+    pub cells: Option<Vec<[[f64; 2]; 4]>>,
+}
+
+/// Detection settings (see the module documentation).
+#[derive(Debug, Clone, Copy)]
+pub struct Options {
+    /// Grid nodes along the longer side.
+    pub grid: usize,
+    /// Lower quantile of the soft threshold (background level).
+    pub quantile: f64,
+    /// Upper quantile (ridge level).
+    pub top_quantile: f64,
+    /// Strip width of the Hough search in grid spacings.
+    pub strip_bins: usize,
+    /// Angle step of the search (degrees).
+    pub angle_step_deg: f64,
+    /// Smallest angle between two reported bands (degrees).
+    pub min_separation_deg: f64,
+    /// Most bands reported.
+    pub max_bands: usize,
+    /// A later band's strength relative to the first band's.
+    pub rel_strength: f64,
+    /// Smallest strength (mean z along the band above the field mean).
+    pub min_strength: f64,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            grid: 96,
+            quantile: 0.75,
+            top_quantile: 0.99,
+            strip_bins: 3,
+            angle_step_deg: 0.5,
+            min_separation_deg: 20.0,
+            max_bands: 4,
+            rel_strength: 0.35,
+            min_strength: 0.3,
+        }
+    }
+}
+
+/// One detected band.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Band {
+    /// Tilt to the horizontal (degrees, CCW positive, in (−90, 90]).
+    pub tilt_deg: f64,
+    /// Angle to σ1 (vertical): 90° − |tilt|.
+    pub to_sigma1_deg: f64,
+    /// A point on the band's axis (weighted centroid).
+    pub centre: [f64; 2],
+    /// Full width at half maximum across the band (length units).
+    pub width: f64,
+    /// Mean normalised field along the band above the field mean (0–1).
+    pub strength: f64,
+}
+
+impl Band {
+    /// The band axis clipped to a box: two end points, or None.
+    pub fn segment_in(&self, lo: [f64; 2], hi: [f64; 2]) -> Option<([f64; 2], [f64; 2])> {
+        let t = self.tilt_deg.to_radians();
+        let d = [t.cos(), t.sin()];
+        let c = self.centre;
+        // Liang–Barsky clipping of c + s d.
+        let (mut s0, mut s1) = (-1e300_f64, 1e300_f64);
+        for k in 0..2 {
+            if d[k].abs() < 1e-12 {
+                if c[k] < lo[k] || c[k] > hi[k] {
+                    return None;
+                }
+            } else {
+                let a = (lo[k] - c[k]) / d[k];
+                let b = (hi[k] - c[k]) / d[k];
+                s0 = s0.max(a.min(b));
+                s1 = s1.min(a.max(b));
+            }
+        }
+        (s1 > s0).then(|| {
+            (
+                [c[0] + s0 * d[0], c[1] + s0 * d[1]],
+                [c[0] + s1 * d[0], c[1] + s1 * d[1]],
+            )
+        })
+    }
+}
+
+/// Map an angle in degrees to (−90, 90].
+pub fn wrap_tilt(a: f64) -> f64 {
+    let mut a = a % 180.0;
+    if a <= -90.0 {
+        a += 180.0;
+    }
+    if a > 90.0 {
+        a -= 180.0;
+    }
+    a
+}
+
+/// Smallest difference between two line angles (degrees, 0–90).
+pub fn angle_diff(a: f64, b: f64) -> f64 {
+    let d = (a - b).rem_euclid(180.0);
+    d.min(180.0 - d)
+}
+
+/// The `q`-quantile (0–1) of finite values (linear interpolation).
+pub fn quantile(vals: &[f64], q: f64) -> Option<f64> {
+    let mut v: Vec<f64> = vals.iter().copied().filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let r = q.clamp(0.0, 1.0) * (v.len() - 1) as f64;
+    let i = r.floor() as usize;
+    let j = (i + 1).min(v.len() - 1);
+    Some(v[i] + (r - i as f64) * (v[j] - v[i]))
+}
+
+fn in_quad(p: [f64; 2], q: &[[f64; 2]; 4]) -> bool {
+    // Works for convex and mildly non-convex quads of either orientation:
+    // even–odd ray casting.
+    let mut inside = false;
+    for k in 0..4 {
+        let a = q[k];
+        let b = q[(k + 1) % 4];
+        if (a[1] > p[1]) != (b[1] > p[1]) {
+            let x = a[0] + (p[1] - a[1]) / (b[1] - a[1]) * (b[0] - a[0]);
+            if p[0] < x {
+                inside = !inside;
+            }
+        }
+    }
+    inside
+}
+
+/// The resampled grid: node positions and values (NaN outside).
+struct Grid {
+    pos: Vec<[f64; 2]>,
+    val: Vec<f64>,
+    h: f64,
+    short_side: f64,
+}
+
+fn resample(field: &Field, n: usize) -> Result<Grid, String> {
+    if field.points.len() != field.values.len() {
+        return Err(format!(
+            "{} points but {} values",
+            field.points.len(),
+            field.values.len()
+        ));
+    }
+    if let Some(c) = &field.cells
+        && c.len() != field.points.len()
+    {
+        return Err(format!(
+            "{} points but {} cells",
+            field.points.len(),
+            c.len()
+        ));
+    }
+    let mut lo = [f64::INFINITY; 2];
+    let mut hi = [f64::NEG_INFINITY; 2];
+    let mut grow = |p: &[f64; 2]| {
+        for k in 0..2 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    };
+    match &field.cells {
+        Some(cells) => cells.iter().flatten().for_each(&mut grow),
+        None => field.points.iter().for_each(&mut grow),
+    }
+    let (w, hgt) = (hi[0] - lo[0], hi[1] - lo[1]);
+    if !(w.is_finite() && hgt.is_finite()) || w <= 0.0 || hgt <= 0.0 {
+        return Err("the field has no extent".into());
+    }
+    let n = n.max(8);
+    let h = w.max(hgt) / n as f64;
+    let nx = ((w / h).round() as usize).max(1);
+    let ny = ((hgt / h).round() as usize).max(1);
+    let hx = w / nx as f64;
+    let hy = hgt / ny as f64;
+    let mut pos = Vec::with_capacity(nx * ny);
+    for j in 0..ny {
+        for i in 0..nx {
+            pos.push([lo[0] + (i as f64 + 0.5) * hx, lo[1] + (j as f64 + 0.5) * hy]);
+        }
+    }
+    let mut val = vec![f64::NAN; nx * ny];
+    match &field.cells {
+        Some(cells) => {
+            for (c, q) in cells.iter().enumerate() {
+                let v = field.values[c];
+                let (mut a, mut b) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+                for p in q {
+                    for k in 0..2 {
+                        a[k] = a[k].min(p[k]);
+                        b[k] = b[k].max(p[k]);
+                    }
+                }
+                let i0 = (((a[0] - lo[0]) / hx - 0.5).floor().max(0.0)) as usize;
+                let i1 = ((((b[0] - lo[0]) / hx - 0.5).ceil()) as usize).min(nx - 1);
+                let j0 = (((a[1] - lo[1]) / hy - 0.5).floor().max(0.0)) as usize;
+                let j1 = ((((b[1] - lo[1]) / hy - 0.5).ceil()) as usize).min(ny - 1);
+                for j in j0..=j1 {
+                    for i in i0..=i1 {
+                        let k = j * nx + i;
+                        if val[k].is_nan() && in_quad(pos[k], q) {
+                            val[k] = v;
+                        }
+                    }
+                }
+            }
+        }
+        None => {
+            let spacing = (w * hgt / field.points.len().max(1) as f64).sqrt();
+            let cut2 = (2.0 * spacing).powi(2);
+            for (k, p) in pos.iter().enumerate() {
+                let mut best = (f64::INFINITY, f64::NAN);
+                for (q, &v) in field.points.iter().zip(&field.values) {
+                    let d2 = (q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2);
+                    if d2 < best.0 {
+                        best = (d2, v);
+                    }
+                }
+                if best.0 <= cut2 {
+                    val[k] = best.1;
+                }
+            }
+        }
+    }
+    Ok(Grid {
+        pos,
+        val,
+        h: hx.max(hy),
+        short_side: w.min(hgt),
+    })
+}
+
+struct Line {
+    theta: f64,
+    rho: f64,
+    half: f64,
+}
+
+fn normal(theta: f64) -> [f64; 2] {
+    [-theta.sin(), theta.cos()]
+}
+
+/// Best strip over all allowed angles: (θ rad, ρ centre, score, profile
+/// half-maximum width).
+fn hough(
+    g: &Grid,
+    z: &[f64],
+    active: &[usize],
+    opts: &Options,
+    taken: &[f64],
+) -> Option<(f64, f64, f64, f64)> {
+    let k = opts.strip_bins.max(1);
+    let lref = 0.8 * g.short_side / g.h;
+    let denom_min = lref * k as f64;
+    let steps = (180.0 / opts.angle_step_deg).round() as usize;
+    let diag = g
+        .pos
+        .iter()
+        .map(|p| p[0].abs().max(p[1].abs()))
+        .fold(0.0, f64::max)
+        * 1.5
+        + g.h;
+    let nb = (2.0 * diag / g.h).ceil() as usize + 2;
+    let mut best: Option<(f64, f64, f64, f64)> = None;
+    let mut sum = vec![0.0_f64; nb];
+    let mut cnt = vec![0.0_f64; nb];
+    for s in 1..=steps {
+        let deg = -90.0 + s as f64 * opts.angle_step_deg;
+        if taken
+            .iter()
+            .any(|&t| angle_diff(t, deg) < opts.min_separation_deg)
+        {
+            continue;
+        }
+        let th = deg.to_radians();
+        let n = normal(th);
+        sum.iter_mut().for_each(|v| *v = 0.0);
+        cnt.iter_mut().for_each(|v| *v = 0.0);
+        for &a in active {
+            let p = g.pos[a];
+            let r = n[0] * p[0] + n[1] * p[1];
+            let b = ((r + diag) / g.h) as usize;
+            if b < nb {
+                sum[b] += z[a];
+                cnt[b] += 1.0;
+            }
+        }
+        let (mut ws, mut wc) = (0.0_f64, 0.0_f64);
+        for b in 0..nb {
+            ws += sum[b];
+            wc += cnt[b];
+            if b >= k {
+                ws -= sum[b - k];
+                wc -= cnt[b - k];
+            }
+            if b + 1 >= k && wc > 0.0 {
+                let score = ws / wc.max(denom_min);
+                if best.is_none_or(|x| score > x.2 + 1e-12) {
+                    // Centre of the window: bins b+1-k ..= b.
+                    let centre = (b as f64 + 1.0 - k as f64 / 2.0) * g.h - diag;
+                    best = Some((th, centre, score, 0.0));
+                }
+            }
+        }
+    }
+    let (th, rho, score, _) = best?;
+    // Cross-band profile at the best angle, one bin per grid spacing.
+    let n = normal(th);
+    sum.iter_mut().for_each(|v| *v = 0.0);
+    cnt.iter_mut().for_each(|v| *v = 0.0);
+    for &a in active {
+        let p = g.pos[a];
+        let r = n[0] * p[0] + n[1] * p[1];
+        let b = ((r + diag) / g.h) as usize;
+        if b < nb {
+            sum[b] += z[a];
+            cnt[b] += 1.0;
+        }
+    }
+    let prof: Vec<f64> = (0..nb).map(|b| sum[b] / cnt[b].max(lref)).collect();
+    let zbar = active.iter().map(|&a| z[a]).sum::<f64>() / active.len() as f64;
+    let bc = (((rho + diag) / g.h) as usize).min(nb - 1);
+    let peak = (bc.saturating_sub(k)..=(bc + k).min(nb - 1))
+        .map(|b| prof[b])
+        .fold(0.0, f64::max);
+    let halfv = zbar + 0.5 * (peak - zbar);
+    let mut lo = bc;
+    while lo > 0 && prof[lo - 1] >= halfv {
+        lo -= 1;
+    }
+    let mut hi = bc;
+    while hi + 1 < nb && prof[hi + 1] >= halfv {
+        hi += 1;
+    }
+    let fwhm = (hi + 1 - lo) as f64 * g.h;
+    Some((th, rho, score, fwhm))
+}
+
+/// Find the bands of a field (strongest first).
+pub fn detect(field: &Field, opts: &Options) -> Result<Vec<Band>, String> {
+    let g = resample(field, opts.grid)?;
+    let active: Vec<usize> = (0..g.val.len()).filter(|&k| g.val[k].is_finite()).collect();
+    if active.len() < 16 {
+        return Ok(Vec::new());
+    }
+    let vals: Vec<f64> = active.iter().map(|&k| g.val[k]).collect();
+    let qlo = quantile(&vals, opts.quantile).unwrap_or(0.0);
+    let qhi = quantile(&vals, opts.top_quantile).unwrap_or(0.0);
+    if !(qhi - qlo > 1e-12 * qhi.abs().max(qlo.abs()).max(1e-300)) {
+        return Ok(Vec::new());
+    }
+    let z0: Vec<f64> = g
+        .val
+        .iter()
+        .map(|v| {
+            if v.is_finite() {
+                ((v - qlo) / (qhi - qlo)).clamp(0.0, 1.0)
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let mut z = z0.clone();
+    let mut lines: Vec<Line> = Vec::new();
+    let mut strengths: Vec<f64> = Vec::new();
+    let mut taken: Vec<f64> = Vec::new();
+    while lines.len() < opts.max_bands {
+        let zbar = active.iter().map(|&a| z[a]).sum::<f64>() / active.len() as f64;
+        let Some((th, rho, score, fwhm)) = hough(&g, &z, &active, opts, &taken) else {
+            break;
+        };
+        let strength = score - zbar;
+        if strength < opts.min_strength
+            || strengths
+                .first()
+                .is_some_and(|&s1| strength < opts.rel_strength * s1)
+        {
+            break;
+        }
+        let half = fwhm.max(2.0 * g.h);
+        let n = normal(th);
+        for &a in &active {
+            let p = g.pos[a];
+            if (n[0] * p[0] + n[1] * p[1] - rho).abs() <= half {
+                z[a] = 0.0;
+            }
+        }
+        taken.push(th.to_degrees());
+        strengths.push(strength);
+        lines.push(Line {
+            theta: th,
+            rho,
+            half,
+        });
+    }
+    // Principal-axis refinement on the unmodified z.
+    let mut bands = Vec::with_capacity(lines.len());
+    for (i, l) in lines.iter().enumerate() {
+        let (mut th, mut rho) = (l.theta, l.rho);
+        let mut centre = [0.0; 2];
+        for _ in 0..3 {
+            let n = normal(th);
+            let (mut sw, mut sx, mut sy) = (0.0, 0.0, 0.0);
+            let mut pts = Vec::new();
+            for &a in &active {
+                let p = g.pos[a];
+                if (n[0] * p[0] + n[1] * p[1] - rho).abs() > l.half {
+                    continue;
+                }
+                let near_other = lines.iter().enumerate().any(|(j, o)| {
+                    let m = normal(o.theta);
+                    j != i && (m[0] * p[0] + m[1] * p[1] - o.rho).abs() <= o.half
+                });
+                if near_other || z0[a] <= 0.0 {
+                    continue;
+                }
+                let w = z0[a];
+                sw += w;
+                sx += w * p[0];
+                sy += w * p[1];
+                pts.push((p, w));
+            }
+            if sw <= 0.0 {
+                break;
+            }
+            let c = [sx / sw, sy / sw];
+            let (mut cxx, mut cyy, mut cxy) = (0.0, 0.0, 0.0);
+            for (p, w) in &pts {
+                let (dx, dy) = (p[0] - c[0], p[1] - c[1]);
+                cxx += w * dx * dx;
+                cyy += w * dy * dy;
+                cxy += w * dx * dy;
+            }
+            th = 0.5 * (2.0 * cxy).atan2(cxx - cyy);
+            let n = normal(th);
+            rho = n[0] * c[0] + n[1] * c[1];
+            centre = c;
+        }
+        let tilt = wrap_tilt(th.to_degrees());
+        bands.push(Band {
+            tilt_deg: tilt,
+            to_sigma1_deg: 90.0 - tilt.abs(),
+            centre,
+            width: l.half,
+            strength: strengths[i],
+        });
+    }
+    Ok(bands)
+}

@@ -1,0 +1,209 @@
+//! Band detection (report item 7) on synthetic fields with known tilts:
+//! every detected tilt within ±2° of the truth.
+
+#[allow(dead_code)]
+#[path = "../src/report/bands.rs"]
+mod bands;
+
+use bands::{Band, Field, Options, angle_diff, detect};
+
+/// A band: tilt (deg, CCW from horizontal), a point on its axis, its
+/// Gaussian half-width σ and peak amplitude.
+struct Truth {
+    tilt: f64,
+    through: [f64; 2],
+    sigma: f64,
+    amp: f64,
+}
+
+/// Deterministic uniform noise in [−1, 1).
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+}
+
+/// A field on the Gauss sub-cells of an `n`×`n` mesh of a `w`×`h`
+/// specimen (2 × 2 sub-cells per element), slightly sheared so the cells
+/// are not axis-aligned, with `noise` × the largest amplitude added.
+fn synth(n: usize, w: f64, h: f64, truths: &[Truth], noise: f64, seed: u64) -> Field {
+    let m = 2 * n;
+    let mut rng = Lcg(seed);
+    let shear = 0.03;
+    let map = |x: f64, y: f64| [x + shear * (y - 0.5 * h), y];
+    let amp = truths.iter().map(|t| t.amp).fold(0.0, f64::max).max(1.0);
+    let mut f = Field {
+        cells: Some(Vec::new()),
+        ..Default::default()
+    };
+    for j in 0..m {
+        for i in 0..m {
+            let (x0, x1) = (i as f64 * w / m as f64, (i + 1) as f64 * w / m as f64);
+            let (y0, y1) = (j as f64 * h / m as f64, (j + 1) as f64 * h / m as f64);
+            let c = [0.5 * (x0 + x1), 0.5 * (y0 + y1)];
+            // The band is straight in the deformed (sheared) configuration.
+            let cd = map(c[0], c[1]);
+            let mut v = 0.0;
+            for t in truths {
+                let th = t.tilt.to_radians();
+                let d = -th.sin() * (cd[0] - t.through[0]) + th.cos() * (cd[1] - t.through[1]);
+                v += t.amp * (-0.5 * (d / t.sigma).powi(2)).exp();
+            }
+            v += noise * amp * rng.next();
+            f.points.push(map(c[0], c[1]));
+            f.values.push(v);
+            f.cells
+                .as_mut()
+                .unwrap()
+                .push([map(x0, y0), map(x1, y0), map(x1, y1), map(x0, y1)]);
+        }
+    }
+    f
+}
+
+/// Each truth matched by one detected band within `tol` degrees, and no
+/// extra bands.
+fn check(found: &[Band], truths: &[f64], tol: f64) -> Vec<f64> {
+    assert_eq!(
+        found.len(),
+        truths.len(),
+        "found {:?}, expected tilts {truths:?}",
+        found.iter().map(|b| b.tilt_deg).collect::<Vec<_>>()
+    );
+    let mut errs = Vec::new();
+    for &t in truths {
+        let best = found
+            .iter()
+            .map(|b| angle_diff(b.tilt_deg, t))
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            best <= tol,
+            "tilt {t}: nearest found is {best:.2} deg off ({:?})",
+            found.iter().map(|b| b.tilt_deg).collect::<Vec<_>>()
+        );
+        errs.push(best);
+    }
+    eprintln!(
+        "truth {truths:?} found {:?} errors {errs:.2?} strengths {:?}",
+        found.iter().map(|b| b.tilt_deg).collect::<Vec<_>>(),
+        found.iter().map(|b| b.strength).collect::<Vec<_>>()
+    );
+    errs
+}
+
+fn one(tilt: f64, through: [f64; 2], sigma: f64) -> Truth {
+    Truth {
+        tilt,
+        through,
+        sigma,
+        amp: 1.0,
+    }
+}
+
+#[test]
+fn single_tilted_bands() {
+    for (k, &tilt) in [30.0, -32.0, 49.0, -12.0, 60.0, -75.0].iter().enumerate() {
+        let f = synth(14, 1.0, 1.0, &[one(tilt, [0.5, 0.5], 0.04)], 0.0, k as u64);
+        let b = detect(&f, &Options::default()).unwrap();
+        check(&b, &[tilt], 2.0);
+        // Angle to sigma1 (vertical).
+        assert!((b[0].to_sigma1_deg - (90.0 - b[0].tilt_deg.abs())).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn single_band_off_centre_on_a_fine_mesh() {
+    let f = synth(28, 1.0, 1.0, &[one(-26.0, [0.35, 0.6], 0.03)], 0.0, 7);
+    check(&detect(&f, &Options::default()).unwrap(), &[-26.0], 2.0);
+}
+
+#[test]
+fn horizontal_and_vertical_bands() {
+    let f = synth(14, 1.0, 1.0, &[one(0.0, [0.5, 0.4], 0.04)], 0.0, 1);
+    let b = detect(&f, &Options::default()).unwrap();
+    check(&b, &[0.0], 2.0);
+    assert!(b[0].tilt_deg.abs() <= 2.0 && (b[0].to_sigma1_deg - 90.0).abs() <= 2.0);
+    let f = synth(14, 1.0, 1.0, &[one(90.0, [0.6, 0.5], 0.04)], 0.0, 2);
+    let b = detect(&f, &Options::default()).unwrap();
+    check(&b, &[90.0], 2.0);
+    assert!(b[0].tilt_deg > -90.0 && b[0].tilt_deg <= 90.0);
+}
+
+#[test]
+fn two_crossing_bands() {
+    // Table 3 cases IV, V, VI, IX: band I negative, band II positive.
+    for (k, (a, b)) in [(-32.0, 49.0), (-29.0, 42.0), (-26.0, 21.0), (-12.0, 34.0)]
+        .into_iter()
+        .enumerate()
+    {
+        let f = synth(
+            14,
+            1.0,
+            1.0,
+            &[one(a, [0.5, 0.5], 0.035), one(b, [0.45, 0.55], 0.035)],
+            0.0,
+            10 + k as u64,
+        );
+        check(&detect(&f, &Options::default()).unwrap(), &[a, b], 2.0);
+    }
+}
+
+#[test]
+fn bands_with_noise() {
+    let f = synth(28, 1.0, 1.0, &[one(14.0, [0.5, 0.5], 0.04)], 0.15, 42);
+    check(&detect(&f, &Options::default()).unwrap(), &[14.0], 2.0);
+    let f = synth(
+        28,
+        1.0,
+        1.0,
+        &[one(-30.0, [0.5, 0.5], 0.04), one(40.0, [0.5, 0.5], 0.04)],
+        0.15,
+        43,
+    );
+    check(
+        &detect(&f, &Options::default()).unwrap(),
+        &[-30.0, 40.0],
+        2.0,
+    );
+    // Noise of 30 % of the band amplitude on the coarse mesh.
+    let f = synth(14, 1.0, 1.0, &[one(-20.0, [0.5, 0.45], 0.05)], 0.3, 44);
+    check(&detect(&f, &Options::default()).unwrap(), &[-20.0], 2.0);
+}
+
+#[test]
+fn wide_band_is_one_band() {
+    let f = synth(14, 1.0, 1.0, &[one(20.0, [0.5, 0.5], 0.09)], 0.0, 3);
+    check(&detect(&f, &Options::default()).unwrap(), &[20.0], 2.0);
+}
+
+#[test]
+fn pure_noise_and_flat_fields_have_no_band() {
+    let f = synth(14, 1.0, 1.0, &[], 0.5, 5);
+    let b = detect(&f, &Options::default()).unwrap();
+    assert!(b.is_empty(), "{b:?}");
+    let mut f = synth(14, 1.0, 1.0, &[], 0.0, 5);
+    f.values.iter_mut().for_each(|v| *v = 3.0);
+    assert!(detect(&f, &Options::default()).unwrap().is_empty());
+}
+
+#[test]
+fn scattered_points_without_cells() {
+    let mut f = synth(14, 1.0, 1.0, &[one(35.0, [0.5, 0.5], 0.04)], 0.0, 9);
+    f.cells = None;
+    check(&detect(&f, &Options::default()).unwrap(), &[35.0], 2.0);
+}
+
+#[test]
+fn mismatched_lengths_are_errors() {
+    let f = Field {
+        points: vec![[0.0, 0.0]; 3],
+        values: vec![1.0; 2],
+        cells: None,
+    };
+    assert!(detect(&f, &Options::default()).is_err());
+}
