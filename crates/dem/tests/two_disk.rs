@@ -426,6 +426,10 @@ fn rolling_without_slip_carries_no_shear() {
             assert!(rel(shear[1], want) < 1e-10, "{} vs {want}", shear[1]);
         }
     }
+    eprintln!(
+        "rolling F_t = {:.2e} N, slipping F_t = {:.4e} N",
+        shear[0], shear[1]
+    );
     // Round-off of ω0 a0/a1 · a1 vs ω0 a0 (1 ulp per pass).
     assert!(
         shear[0].abs() < 1e-12 * shear[1].abs(),
