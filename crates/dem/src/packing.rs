@@ -113,7 +113,13 @@ pub fn rve_to_xyr(rve: &Rve, comments: Vec<String>) -> XyrPacking {
         comments,
     };
     for p in rve.pairs.active() {
-        let (l, _) = rve.geometry(p);
+        let (l, delta) = rve.geometry(p);
+        // A frictional contact whose disks separated in the last move carries
+        // the force of the previous positions; the next force pass removes it.
+        // It has no meaning as an unbonded contact of these positions.
+        if rve.pairs.state[p] == PairState::Frictional && delta <= 0.0 {
+            continue;
+        }
         let d = (l[0] * l[0] + l[1] * l[1]).sqrt();
         let t = [-l[1] / d, l[0] / d];
         let fs = rve.pairs.fs[p];

@@ -181,10 +181,8 @@ fn xyr_round_trip_keeps_positions_radii_and_bonds_exactly() {
 }
 
 #[test]
-#[ignore = "bug: packing::rve_to_xyr (src/packing.rs:115-128) exports frictional \
-            contacts whose disks no longer overlap at the stored positions, and \
-            rve_from_xyr (src/packing.rs:66-72) rejects them: a mid-run export \
-            does not import"]
+/// Regression: a mid-run export used to list frictional contacts that had
+/// just separated, which the importer rightly rejects.
 fn xyr_export_of_any_mid_run_state_imports() {
     // Weak bonds (C = 2e8 Pa) under compression break by the hundred; the
     // state after a step holds forces of x_n but positions x_{n+1}, so a
