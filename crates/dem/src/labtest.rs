@@ -493,23 +493,32 @@ pub fn fit_line(pts: &[(f64, f64)]) -> Option<Line> {
 }
 
 /// Two lines fitted to the points sorted by p, split where the total
-/// squared residual is least (at least 2 points each side). Returns the
-/// lines (low p, high p) and the p where they meet.
+/// squared residual is least (at least 2 points each side), preferring the
+/// splits whose low-p line rises and high-p line falls (a shear line and a
+/// cap) when there are any. Returns the lines (low p, high p) and the p
+/// where they meet.
 pub fn fit_two_lines(pts: &[(f64, f64)]) -> Option<(Line, Line, f64)> {
     let mut s = pts.to_vec();
     s.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let mut best: Option<(Line, Line, f64)> = None;
+    let mut best: Option<(Line, Line, f64, bool)> = None;
     for k in 2..=s.len().saturating_sub(2) {
         if let (Some(l1), Some(l2)) = (fit_line(&s[..k]), fit_line(&s[k..])) {
-            if best.is_none_or(|b| l1.sse + l2.sse < b.0.sse + b.1.sse) {
+            let shaped = l1.b > 0.0 && l2.b < 0.0;
+            let better = match best {
+                None => true,
+                Some(b) => {
+                    (shaped && !b.3) || (shaped == b.3 && l1.sse + l2.sse < b.0.sse + b.1.sse)
+                }
+            };
+            if better {
                 let meet = if (l1.b - l2.b).abs() > 0.0 {
                     (l2.a - l1.a) / (l1.b - l2.b)
                 } else {
                     f64::NAN
                 };
-                best = Some((l1, l2, meet));
+                best = Some((l1, l2, meet, shaped));
             }
         }
     }
-    best
+    best.map(|b| (b.0, b.1, b.2))
 }

@@ -27,6 +27,24 @@ pub struct PrepareArgs {
     /// Output `.pack`.
     #[arg(long)]
     pub out: PathBuf,
+    /// Recipe knobs (each overrides the type's default).
+    #[command(flatten)]
+    pub knobs: Box<RecipeKnobs>,
+    /// Material / DEM settings (TOML) replacing Table 1 defaults.
+    #[arg(long)]
+    pub material: Option<PathBuf>,
+    /// After preparing, bring the cell isotropically (bonds intact) to this
+    /// pressure (Pa), e.g. Case II's cell: `--pressure 10e6 --to-pressure 1e6`.
+    #[arg(long, allow_negative_numbers = true)]
+    pub to_pressure: Option<f64>,
+    /// Print the summary as one JSON object on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The recipe knobs of `rve prepare`.
+#[derive(Debug, Args)]
+pub struct RecipeKnobs {
     /// Disks in the cloud, placeholders included (default 800).
     #[arg(long)]
     pub particles: Option<usize>,
@@ -69,16 +87,6 @@ pub struct PrepareArgs {
     /// Servo: step budget per stage (default 3e6).
     #[arg(long)]
     pub max_steps: Option<u64>,
-    /// Material / DEM settings (TOML) replacing Table 1 defaults.
-    #[arg(long)]
-    pub material: Option<PathBuf>,
-    /// After preparing, bring the cell isotropically (bonds intact) to this
-    /// pressure (Pa), e.g. Case II's cell: `--pressure 10e6 --to-pressure 1e6`.
-    #[arg(long, allow_negative_numbers = true)]
-    pub to_pressure: Option<f64>,
-    /// Print the summary as one JSON object on stdout.
-    #[arg(long)]
-    pub json: bool,
 }
 
 /// `rve test …`
@@ -239,20 +247,20 @@ pub fn prepare(a: PrepareArgs) -> anyhow::Result<()> {
             }
         };
     }
-    set!(particles = a.particles);
-    set!(large_fraction = a.large_fraction);
-    set!(large_radius = a.large_radius);
-    set!(rmin = a.rmin);
-    set!(rmax = a.rmax);
-    set!(initial_solid_fraction = a.initial_solid_fraction);
-    set!(compaction_friction = a.compaction_friction);
-    set!(pre_fraction = a.pre_fraction);
-    set!(damping = a.damping);
-    set!(servo.tol_stress = a.tol_stress);
-    set!(servo.tol_unbalanced = a.tol_unbalanced);
-    set!(servo.max_rate = a.max_rate);
-    set!(servo.gain = a.gain);
-    set!(servo.max_steps = a.max_steps);
+    set!(particles = a.knobs.particles);
+    set!(large_fraction = a.knobs.large_fraction);
+    set!(large_radius = a.knobs.large_radius);
+    set!(rmin = a.knobs.rmin);
+    set!(rmax = a.knobs.rmax);
+    set!(initial_solid_fraction = a.knobs.initial_solid_fraction);
+    set!(compaction_friction = a.knobs.compaction_friction);
+    set!(pre_fraction = a.knobs.pre_fraction);
+    set!(damping = a.knobs.damping);
+    set!(servo.tol_stress = a.knobs.tol_stress);
+    set!(servo.tol_unbalanced = a.knobs.tol_unbalanced);
+    set!(servo.max_rate = a.knobs.max_rate);
+    set!(servo.gain = a.knobs.gain);
+    set!(servo.max_steps = a.knobs.max_steps);
     r.validate().map_err(bad)?;
     let t0 = Instant::now();
     let (mut rve, report) = dem::prepare::prepare(&r, &mut |m| tracing::info!("{m}"))
@@ -459,7 +467,7 @@ fn biax_options(a: &BiaxArgs) -> anyhow::Result<labtest::BiaxOptions> {
     if !(a.rate > 0.0 && a.rate.is_finite()) {
         return Err(bad(format!("--rate must be > 0 (1/s), found {}", a.rate)));
     }
-    if !(a.record_every > 0.0) {
+    if a.record_every.is_nan() || a.record_every <= 0.0 {
         return Err(bad("--record-every must be > 0"));
     }
     let mut o = labtest::BiaxOptions::new(lateral, a.axial_strain);
