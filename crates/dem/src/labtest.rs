@@ -22,9 +22,16 @@
 //! start at the test's initial p), else the initial linear trend of Δn
 //! versus p fitted (least squares, through the start point) to the rows
 //! before the first bond breaks (at least [`MIN_FIT_ROWS`] rows). C\* is
-//! the first row where |Δn − Δn_ref(p)| exceeds `threshold` ×
-//! |Δn_ref(p)| and `abs_threshold` (defaults 0.1 and 2e-4): the onset of
-//! shear-enhanced compaction (or of dilation).
+//! the first row, searched from the first bond break on, where
+//! |Δn − Δn_ref(p)| exceeds `threshold` × |Δn_ref(p)| and `abs_threshold`
+//! (defaults 0.1 and 2e-4): the onset of shear-enhanced compaction (or of
+//! dilation). The search starts at the first break because an intact
+//! bonded cell is elastic; note that under deviatoric load its elastic
+//! porosity reduction per unit p already exceeds the hydrostatic one by
+//! ~20 %, so with a hydrostatic reference C\* is in practice the first
+//! break after which the porosity departs — in the type-A cells of issue 3
+//! it coincides with the first bond break of each test. A hydrostatic curve
+//! that does not reach down to the test's p is extrapolated flat.
 
 use crate::control::{self, Axis, ControlError, Controller, ServoReport, ServoSettings};
 use crate::homogenize;
