@@ -13,6 +13,7 @@ pub mod control;
 pub mod error;
 pub mod homogenize;
 pub mod io;
+pub mod kernel;
 pub mod labtest;
 pub mod laws;
 pub mod material;

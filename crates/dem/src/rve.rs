@@ -13,7 +13,7 @@
 
 use crate::cell::PeriodicCell;
 use crate::contacts::{BondBreaks, PairState, Pairs};
-use crate::laws::{BondedLinear, ContactLaw, Event, Kinematics, PairForce};
+use crate::kernel::{self, Block, Body};
 use crate::material::{DemSettings, Material};
 use crate::neighbor::{StiffnessParams, Verlet};
 use crate::particles::Particles;
@@ -368,27 +368,14 @@ pub struct StageTimes {
     pub steps: u64,
 }
 
-/// Kinematics of one disk packed for the force pass (one cache line).
-#[derive(Debug, Clone, Copy, Default)]
-#[repr(C, align(64))]
-struct Body {
-    x: f64,
-    y: f64,
-    vx: f64,
-    vy: f64,
-    /// Total angular velocity (fluctuation + affine spin).
-    w: f64,
-    r: f64,
-    /// 1/m and 1/I, for the integration.
-    inv_m: f64,
-    inv_i: f64,
-}
-
 /// Scratch for stepping cells: packed kinematics, force and torque
 /// accumulators, timers. Holds no state of any cell; one per thread.
-#[derive(Debug, Default)]
+#[derive(Debug)]
 pub struct Stepper {
     body: Vec<Body>,
+    block: Box<Block>,
+    /// AVX2 compute phase (detected at construction).
+    avx2: bool,
     /// Force (x, y) and torque per disk.
     acc: Vec<[f64; 4]>,
     /// Collect per-stage timings (off by default).
@@ -400,7 +387,19 @@ pub struct Stepper {
 impl Stepper {
     /// A stepper with empty scratch.
     pub fn new() -> Self {
-        Self::default()
+        Self {
+            body: Vec::new(),
+            block: Box::default(),
+            avx2: kernel::has_avx2(),
+            acc: Vec::new(),
+            timing: false,
+            times: StageTimes::default(),
+        }
+    }
+
+    /// Use (or not) the AVX2 compute phase; results are identical either way.
+    pub fn set_simd(&mut self, on: bool) {
+        self.avx2 = on && kernel::has_avx2();
     }
 
     /// One DEM step of `rve`.
@@ -445,15 +444,9 @@ impl Stepper {
     }
 
     /// The force pass: updates every listed pair's contact (creating,
-    /// updating, breaking, removing) and accumulates forces and torques.
+    /// updating, breaking, removing) and accumulates forces and torques
+    /// (the bonded linear law; see [`crate::kernel`]).
     pub fn forces(&mut self, rve: &mut Rve) {
-        let law = BondedLinear {
-            tan_phi: rve.material.tan_phi(),
-        };
-        self.forces_with(rve, &law);
-    }
-
-    fn forces_with<L: ContactLaw>(&mut self, rve: &mut Rve, law: &L) {
         let n = rve.parts.len();
         let spin = rve.cell.spin();
         self.body.clear();
@@ -471,98 +464,35 @@ impl Stepper {
         self.acc.resize(n, [0.0; 4]);
         let h = rve.cell.h;
         let lg = rve.cell.vel_grad;
-        let dt = rve.dt;
-        let (h00, h01, h10, h11) = (h[(0, 0)], h[(0, 1)], h[(1, 0)], h[(1, 1)]);
-        let (l00, l01, l10, l11) = (lg[(0, 0)], lg[(0, 1)], lg[(1, 0)], lg[(1, 1)]);
+        let consts = kernel::Consts {
+            l: [lg[(0, 0)], lg[(0, 1)], lg[(1, 0)], lg[(1, 1)]],
+            dt: rve.dt,
+            tan_phi: rve.material.tan_phi(),
+        };
         let pairs = &mut rve.pairs;
-        let body = &self.body[..];
-        let acc = &mut self.acc[..];
-        let mut breaks = rve.breaks;
-        let np = pairs.len();
-        let (pi, pj, pk) = (&pairs.i[..np], &pairs.j[..np], &pairs.k[..np]);
-        let (kn, kt, an, at) = (
-            &pairs.kn[..np],
-            &pairs.kt[..np],
-            &pairs.an[..np],
-            &pairs.at[..np],
+        let view = kernel::PairsMut {
+            i: &pairs.i,
+            j: &pairs.j,
+            k: &pairs.k,
+            kn: &pairs.kn,
+            kt: &pairs.kt,
+            an: &pairs.an,
+            at: &pairs.at,
+            state: &mut pairs.state,
+            fnv: &mut pairs.fn_,
+            fsv: &mut pairs.fs,
+        };
+        let (tension, shear) = kernel::force_pass(
+            &mut self.block,
+            &self.body,
+            &mut self.acc,
+            view,
+            [h[(0, 0)], h[(0, 1)], h[(1, 0)], h[(1, 1)]],
+            &consts,
+            self.avx2,
         );
-        let (state, fnv, fsv) = (
-            &mut pairs.state[..np],
-            &mut pairs.fn_[..np],
-            &mut pairs.fs[..np],
-        );
-        for p in 0..np {
-            let i = pi[p] as usize;
-            let j = pj[p] as usize;
-            let (bi, bj) = (&body[i], &body[j]);
-            let k = pk[p];
-            let (kx, ky) = (k[0] as f64, k[1] as f64);
-            let lx = bj.x + h00 * kx + h01 * ky - bi.x;
-            let ly = bj.y + h10 * kx + h11 * ky - bi.y;
-            let d2 = lx * lx + ly * ly;
-            let rs = bi.r + bj.r;
-            let st = &mut state[p];
-            if *st == PairState::Open {
-                if d2 >= rs * rs {
-                    continue;
-                }
-                // A new contact: frictional, no shear history.
-                *st = PairState::Frictional;
-                fsv[p] = 0.0;
-            }
-            let d = d2.sqrt();
-            let inv = 1.0 / d;
-            let (nx, ny) = (lx * inv, ly * inv);
-            let delta = rs - d;
-            // Contact-point arms r − δ/2: a rigid motion loads no contact.
-            let ai = bi.r - 0.5 * delta;
-            let aj = bj.r - 0.5 * delta;
-            // Relative velocity of j's contact point w.r.t. i's, tangential part.
-            let vx = l00 * lx + l01 * ly + bj.vx - bi.vx;
-            let vy = l10 * lx + l11 * ly + bj.vy - bi.vy;
-            let vt = -ny * vx + nx * vy - aj * bj.w - ai * bi.w;
-            let kin = Kinematics {
-                delta,
-                dut: vt * dt,
-            };
-            let (f_n, ev) = law.update(
-                kin,
-                PairForce {
-                    kn: kn[p],
-                    kt: kt[p],
-                    an: an[p],
-                    at: at[p],
-                    state: st,
-                    fs: &mut fsv[p],
-                },
-            );
-            fnv[p] = f_n;
-            if ev != Event::None {
-                match ev {
-                    Event::BrokeTension => breaks.tension += 1,
-                    Event::BrokeShear => breaks.shear += 1,
-                    Event::None => {}
-                }
-                if *st == PairState::Open {
-                    continue;
-                }
-            } else if *st == PairState::Open {
-                continue;
-            }
-            let f_s = fsv[p];
-            // Force on j: F_n n + F_s t with t = (−n_y, n_x).
-            let fx = f_n * nx - f_s * ny;
-            let fy = f_n * ny + f_s * nx;
-            let ci = &mut acc[i];
-            ci[0] -= fx;
-            ci[1] -= fy;
-            ci[2] -= ai * f_s;
-            let cj = &mut acc[j];
-            cj[0] += fx;
-            cj[1] += fy;
-            cj[2] -= aj * f_s;
-        }
-        rve.breaks = breaks;
+        rve.breaks.tension += tension;
+        rve.breaks.shear += shear;
     }
 
     /// Central-difference integration with Cundall's local non-viscous
@@ -576,12 +506,19 @@ impl Stepper {
         let (l00, l01, l10, l11) = (lg[(0, 0)], lg[(0, 1)], lg[(1, 0)], lg[(1, 1)]);
         let parts = &mut rve.parts;
         let n = parts.len();
-        #[inline(always)]
-        fn damp(a: f64, v: f64, alpha: f64, dt: f64) -> f64 {
+        // 1 − α sign(s) for s > 0, s < 0 (bitwise what the formula gives).
+        let (f_pos, f_neg) = (1.0 - alpha, 1.0 + alpha);
+        let damp = |a: f64, v: f64, _alpha: f64, dt: f64| -> f64 {
             let s = a * (v + 0.5 * dt * a);
-            let sign = (s > 0.0) as i32 as f64 - (s < 0.0) as i32 as f64;
-            a * (1.0 - alpha * sign)
-        }
+            let f = if s > 0.0 {
+                f_pos
+            } else if s < 0.0 {
+                f_neg
+            } else {
+                1.0
+            };
+            a * f
+        };
         let (pos, vel, w, rot) = (
             &mut parts.pos[..n],
             &mut parts.vel[..n],

@@ -64,11 +64,9 @@ impl ContactLaw for BondedLinear {
                 }
                 let trial = *fs - kt * kin.dut;
                 let fmax = fn_ * self.tan_phi;
-                *fs = if trial.abs() > fmax {
-                    trial * (fmax / trial.abs())
-                } else {
-                    trial
-                };
+                // In 2D, scaling the shear force back onto the Coulomb limit
+                // is a clamp (fmax ≥ 0 here since δ > 0).
+                *fs = trial.min(fmax).max(-fmax);
                 (fn_, Event::None)
             }
             PairState::Open => (0.0, Event::None),
