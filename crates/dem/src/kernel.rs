@@ -131,7 +131,8 @@ fn compute_body(
         let open = st == PairState::Open as u8;
         let bonded = st == PairState::Bonded as u8;
         let apart = d2 >= rs * rs;
-        let bond_ok = !(-f_n > an[q]) && !(trial.abs() > limit);
+        // The law's break tests negated (NaN-free inputs): −F_n ≤ a_n and |F_t| ≤ limit.
+        let bond_ok = -f_n <= an[q] && trial.abs() <= limit;
         let code = if open {
             if apart { NOTHING } else { SCALAR }
         } else if bonded {

@@ -384,6 +384,12 @@ pub struct Stepper {
     pub times: StageTimes,
 }
 
+impl Default for Stepper {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
 impl Stepper {
     /// A stepper with empty scratch.
     pub fn new() -> Self {
