@@ -9,8 +9,9 @@
 //!   never drops, the first point where the tangent stiffness (over three
 //!   points) falls below 30 % of the initial stiffness (least-squares slope
 //!   of the first points up to 30 % of the largest q);
-//! - *second rise* (end of the plateau, stage II) = after the yield, the
-//!   last upward crossing of q_yield + `tol` before the global maximum of q;
+//! - *second rise* (end of the plateau, stage II): walking back from the
+//!   largest q after the yield while q keeps rising (dips under `tol`/4
+//!   allowed), the last point within `tol` of the lowest q of that rise;
 //! - *second peak* (end of stage III) = the global maximum of q after the
 //!   second rise, when q then drops by at least `tol` (softening, stage IV).
 //! - the debonding peak = the step with the most bonds broken.
@@ -122,12 +123,16 @@ pub fn detect_stages(eps1: &[f64], q: &[f64], n: &[f64]) -> Stages {
     s.yield_at = yield_at;
     let Some(y) = yield_at else { return s };
     let gmax = (y..m).fold(y, |b, i| if q[i] > q[b] { i } else { b });
-    let level = q[y] + tol;
-    if gmax > y && q[gmax] > level {
-        let rise = (y + 1..=gmax)
-            .rev()
-            .find(|&i| q[i - 1] <= level && q[i] > level);
-        s.second_rise_at = rise.map(|i| i - 1);
+    if gmax > y + 1 && q[gmax] > q[y] + tol {
+        // Walk back from the largest q while q keeps rising (dips under
+        // tol/4 allowed), then take the last point at the plateau level
+        // (within tol of the lowest q of that rise).
+        let mut r0 = gmax;
+        while r0 > y + 1 && q[r0 - 1] < q[r0] + 0.25 * tol {
+            r0 -= 1;
+        }
+        let floor = (r0..=gmax).map(|i| q[i]).fold(f64::INFINITY, f64::min);
+        s.second_rise_at = (r0..gmax).rev().find(|&i| q[i] <= floor + tol);
         if let Some(r) = s.second_rise_at
             && gmax > r
             && (gmax + 1..m).any(|i| q[gmax] - q[i] >= tol)
