@@ -145,6 +145,10 @@ pub struct NewtonTable {
     pub max_iterations: usize,
     /// `max_cuts`: the smallest sub-step is 2^−max_cuts of a step.
     pub max_cuts: usize,
+    /// `aitken`: Aitken relaxation of the Newton corrections (default true:
+    /// the cells' affine tangent is several times stiffer than the cells
+    /// after yield, and the plain iteration then crawls).
+    pub aitken: bool,
 }
 
 impl Default for NewtonTable {
@@ -155,6 +159,7 @@ impl Default for NewtonTable {
             force_tolerance: 1e-3,
             max_iterations: 25,
             max_cuts: 6,
+            aitken: true,
         }
     }
 }
@@ -401,6 +406,7 @@ impl Case {
             criterion,
             max_iterations: n.max_iterations,
             max_cuts: n.max_cuts,
+            aitken: n.aitken,
             ..Default::default()
         }
     }

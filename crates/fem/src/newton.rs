@@ -111,6 +111,15 @@ pub struct NewtonSettings {
     /// Include the load stiffness of the follower pressure (unsymmetric).
     /// Without it Newton converges only linearly under pressure.
     pub load_stiffness: bool,
+    /// Aitken's dynamic relaxation of the corrections (Irons–Tuck form):
+    /// from the second iteration on, Δu += ω_k δu_k with
+    /// ω_k = −ω_{k−1} δu_{k−1}·(δu_k − δu_{k−1}) / |δu_k − δu_{k−1}|²
+    /// (free dofs only), clamped to [0.1, 10]. With a tangent much stiffer
+    /// than the material (the DEM cells' affine tangent after yield) the
+    /// plain iteration contracts by only ~0.9 per step; the relaxation
+    /// extrapolates along the slow mode. Off: plain (quasi-)Newton.
+    #[serde(default)]
+    pub aitken: bool,
 }
 
 impl Default for NewtonSettings {
@@ -122,6 +131,7 @@ impl Default for NewtonSettings {
             grow_back: true,
             divergence_limit: 1e6,
             load_stiffness: true,
+            aitken: false,
         }
     }
 }
@@ -767,9 +777,31 @@ impl Solver {
         }
         sc.assemble(mesh, load, s1, settings.load_stiffness);
         let mut rows = Vec::new();
+        let mut prev: Vec<f64> = Vec::new();
+        let mut omega = 1.0f64;
         for iteration in 1..=settings.max_iterations {
             sc.factorise()?;
             sc.solve()?;
+            if settings.aitken && iteration >= 2 {
+                if iteration >= 3 {
+                    let (mut num, mut den) = (0.0, 0.0);
+                    for ((r, p), c) in sc.rhs.iter().zip(&prev).zip(&sc.constrained) {
+                        if !c {
+                            let d = r - p;
+                            num += p * d;
+                            den += d * d;
+                        }
+                    }
+                    if den > 0.0 {
+                        omega = (-omega * num / den).clamp(0.1, 10.0);
+                    }
+                }
+                prev.clear();
+                prev.extend_from_slice(&sc.rhs);
+                for d in sc.rhs.iter_mut() {
+                    *d *= omega;
+                }
+            }
             for (u, d) in sc.du.iter_mut().zip(sc.rhs.iter()) {
                 *u += d;
             }
