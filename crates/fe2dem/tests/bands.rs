@@ -189,6 +189,18 @@ fn pure_noise_and_flat_fields_have_no_band() {
     let mut f = synth(14, 1.0, 1.0, &[], 0.0, 5);
     f.values.iter_mut().for_each(|v| *v = 3.0);
     assert!(detect(&f, &Options::default()).unwrap().is_empty());
+    // A homogeneous strain with a faint band (1e-4 of its level): uniform.
+    let mut f = synth(14, 1.0, 1.0, &[one(-45.0, [0.5, 0.5], 0.04)], 0.0, 6);
+    f.values
+        .iter_mut()
+        .for_each(|v| *v = 5.7e-3 * (1.0 + 1e-4 * *v));
+    assert!(detect(&f, &Options::default()).unwrap().is_empty());
+    // The same band at 20 % contrast is found.
+    let mut f = synth(14, 1.0, 1.0, &[one(-45.0, [0.5, 0.5], 0.04)], 0.0, 6);
+    f.values
+        .iter_mut()
+        .for_each(|v| *v = 5.7e-3 * (1.0 + 0.2 * *v));
+    check(&detect(&f, &Options::default()).unwrap(), &[-45.0], 2.0);
 }
 
 #[test]

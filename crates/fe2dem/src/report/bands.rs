@@ -10,7 +10,9 @@
 //! 2. **Soft threshold**: z = clamp((v − Q_lo) / (Q_hi − Q_lo), 0, 1) with
 //!    Q_lo, Q_hi the `quantile` (0.75) and `top_quantile` (0.99) quantiles
 //!    of the resampled values, so the background is 0 and the band ridges
-//!    are near 1 whatever the field's units.
+//!    are near 1 whatever the field's units. A field whose contrast
+//!    (Q_hi − median) is below `min_contrast` (5 %) of max(|Q_hi|, |median|)
+//!    is uniform: no band.
 //! 3. **Hough/Radon search**: for every line angle θ ∈ (−90°, 90°] in 0.5°
 //!    steps, nodes are binned by their offset ρ = n·x (n = (−sin θ, cos θ),
 //!    bin = grid spacing); the score of a strip of `strip_bins` bins is the
@@ -65,6 +67,9 @@ pub struct Options {
     pub rel_strength: f64,
     /// Smallest strength (mean z along the band above the field mean).
     pub min_strength: f64,
+    /// Smallest contrast (Q_hi − median) / max(|Q_hi|, |median|) of a
+    /// field with bands.
+    pub min_contrast: f64,
 }
 
 impl Default for Options {
@@ -79,6 +84,7 @@ impl Default for Options {
             max_bands: 4,
             rel_strength: 0.35,
             min_strength: 0.3,
+            min_contrast: 0.05,
         }
     }
 }
@@ -395,7 +401,10 @@ pub fn detect(field: &Field, opts: &Options) -> Result<Vec<Band>, String> {
     let vals: Vec<f64> = active.iter().map(|&k| g.val[k]).collect();
     let qlo = quantile(&vals, opts.quantile).unwrap_or(0.0);
     let qhi = quantile(&vals, opts.top_quantile).unwrap_or(0.0);
-    if !(qhi - qlo > 1e-12 * qhi.abs().max(qlo.abs()).max(1e-300)) {
+    let qmed = quantile(&vals, 0.5).unwrap_or(0.0);
+    let scale = qhi.abs().max(qmed.abs()).max(1e-300);
+    // A (nearly) uniform field has no band, however its noise is scaled.
+    if (qhi - qlo) <= 1e-12 * scale || (qhi - qmed) < opts.min_contrast * scale {
         return Ok(Vec::new());
     }
     let z0: Vec<f64> = g

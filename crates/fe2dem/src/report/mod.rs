@@ -361,7 +361,7 @@ the points with p below p0 + 25 % of the range; C\\* is the first p where φ0 �
 by more than 10 % of the line's rise and by at least 1e-4, for three points in a row (P\\* for a \
 hydrostatic run, where q < 5 % of p throughout).\n\
 - **Bands** (Table 3): the field is resampled on a 96-node grid (value of the sub-cell \
-containing each node), soft-thresholded between its 75 % and 99 % quantiles, and searched for \
+containing each node), soft-thresholded between its 75 % and 99 % quantiles (a field whose 99 % quantile is within 5 % of its median has no band), and searched for \
 straight strips (3 grid spacings wide, angles every 0.5°) with the largest mean; the best strip \
 is a band if its mean exceeds the field's by 0.3 (and 35 % of the first band's), is then \
 removed (± its half-maximum width) and the search repeated with angles ≥ 20° from the bands \

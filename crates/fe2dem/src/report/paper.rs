@@ -34,6 +34,7 @@ pub struct PaperCase {
     pub debond_peak_eps1_pct: Option<f64>,
 }
 
+#[allow(clippy::too_many_arguments)]
 const fn row(
     case: &'static str,
     sigma3_mpa: f64,
