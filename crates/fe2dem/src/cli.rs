@@ -157,6 +157,17 @@ pub enum BenchCommand {
         #[arg(long, default_value_t = 1)]
         threads: usize,
     },
+    /// A coupled run: DEM share of the wall time (default: the demo case, a reduced Case I).
+    Run {
+        /// Case file (default: the built-in demo case).
+        case: Option<PathBuf>,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Load steps to time.
+        #[arg(long, default_value_t = 5)]
+        steps: usize,
+    },
     /// One Newton iteration on the 28×28 Q8 mesh.
     Fem {
         /// Repetitions (the median is reported).

@@ -279,8 +279,19 @@ impl Log {
     }
 }
 
+/// What a finished (or stopped) run did, for benchmarks.
+#[derive(Debug, Clone, Default)]
+pub struct RunSummary {
+    /// Wall time of the load steps of this call (s).
+    pub wall_seconds: f64,
+    /// Wall time spent in cell evaluations (s).
+    pub cell_seconds: f64,
+    /// Rows of the load steps done in this call.
+    pub rows: Vec<StepRow>,
+}
+
 /// Run a case into `opts.out`.
-pub fn run_case(case: Case, opts: &RunOptions) -> anyhow::Result<()> {
+pub fn run_case(case: Case, opts: &RunOptions) -> anyhow::Result<RunSummary> {
     let pool = {
         let mut b = rayon::ThreadPoolBuilder::new();
         if let Some(n) = opts.threads {
@@ -294,7 +305,7 @@ pub fn run_case(case: Case, opts: &RunOptions) -> anyhow::Result<()> {
     pool.install(|| run_in_pool(case, opts))
 }
 
-fn run_in_pool(case: Case, opts: &RunOptions) -> anyhow::Result<()> {
+fn run_in_pool(case: Case, opts: &RunOptions) -> anyhow::Result<RunSummary> {
     let out = &opts.out;
     for d in ["", "gauss", "fields", "history", "cells"] {
         std::fs::create_dir_all(out.join(d))
@@ -393,6 +404,8 @@ fn run_in_pool(case: Case, opts: &RunOptions) -> anyhow::Result<()> {
     bar.set_position(run.steps_done() as u64);
     let mut done_now = 0usize;
     let t_run = Instant::now();
+    let cell_s0 = run.material.evaluation_seconds();
+    let mut summary = RunSummary::default();
     while !run.finished() {
         if opts.max_steps_this_call.is_some_and(|m| done_now >= m) {
             log.line(&format!("stopping after {done_now} load steps as asked"));
@@ -414,6 +427,7 @@ fn run_in_pool(case: Case, opts: &RunOptions) -> anyhow::Result<()> {
             }
         };
         done_now += 1;
+        summary.rows.push(row);
         let wall = t.elapsed().as_secs_f64();
         if let Some(rep) = &run.last_report {
             log.quiet(&format!("{rep}"));
@@ -464,6 +478,8 @@ fn run_in_pool(case: Case, opts: &RunOptions) -> anyhow::Result<()> {
         bar.set_position(step as u64);
     }
     bar.finish_and_clear();
+    summary.wall_seconds = t_run.elapsed().as_secs_f64();
+    summary.cell_seconds = run.material.evaluation_seconds() - cell_s0;
     log.line(&format!(
         "done {} load steps in this call, {:.1} s wall; {} of {} steps complete",
         done_now,
@@ -471,7 +487,7 @@ fn run_in_pool(case: Case, opts: &RunOptions) -> anyhow::Result<()> {
         run.steps_done(),
         total
     ));
-    Ok(())
+    Ok(summary)
 }
 
 fn write_checkpoint(
@@ -629,7 +645,8 @@ pub fn run_command(
             base_dir,
             max_steps_this_call: stop_after,
         },
-    )
+    )?;
+    Ok(())
 }
 
 /// `fe2dem demo [--out DIR]`: the built-in default case.

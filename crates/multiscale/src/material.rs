@@ -201,6 +201,8 @@ pub struct DemMaterial {
     trial_steps: Vec<u64>,
     /// Whether `trial` holds an evaluation not yet committed.
     trial_ready: bool,
+    /// Wall time spent in `evaluate` (s); not part of the state.
+    eval_seconds: f64,
 }
 
 impl DemMaterial {
@@ -234,7 +236,14 @@ impl DemMaterial {
             trial_grad: vec![Matrix2::zeros(); n],
             trial_steps: vec![0; n],
             trial_ready: false,
+            eval_seconds: 0.0,
         }
+    }
+
+    /// Wall time spent evaluating cells (restore, DEM steps,
+    /// homogenisation) since this material was made (s).
+    pub fn evaluation_seconds(&self) -> f64 {
+        self.eval_seconds
     }
 
     /// The committed state (serialise it to checkpoint).
@@ -351,6 +360,7 @@ impl BatchMaterial for DemMaterial {
     ) -> Result<(), MaterialError> {
         let n = self.state.len();
         check_batch(n, grad_du, out)?;
+        let t0 = std::time::Instant::now();
         self.trial_ready = false;
         if self.trial.len() != n {
             // First evaluation: allocate the trial cells once.
@@ -375,6 +385,7 @@ impl BatchMaterial for DemMaterial {
                 };
             });
         self.trial_grad.copy_from_slice(grad_du);
+        self.eval_seconds += t0.elapsed().as_secs_f64();
         let c = &mut self.state.counters;
         c.cell_evaluations += n as u64;
         c.dem_steps += self.trial_steps.iter().sum::<u64>();

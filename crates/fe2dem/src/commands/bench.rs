@@ -35,6 +35,11 @@ pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
             threads,
         } => bench_dem(packing, material, steps, threads),
         BenchCommand::Fem { repeats } => bench_fem(repeats),
+        BenchCommand::Run {
+            case,
+            threads,
+            steps,
+        } => bench_run(case, threads, steps),
     }
 }
 
@@ -132,5 +137,72 @@ fn bench_fem(repeats: usize) -> anyhow::Result<()> {
         r.solve_ms
     );
     println!("newton-iteration-ms: {:.3}", r.total_ms);
+    Ok(())
+}
+
+fn bench_run(
+    case: Option<std::path::PathBuf>,
+    threads: Option<usize>,
+    steps: usize,
+) -> anyhow::Result<()> {
+    use crate::case::Case;
+    use crate::run::{DEMO_CASE, RunOptions, run_case};
+    let (case, base_dir) = match &case {
+        Some(p) => (
+            Case::load(p)?,
+            p.parent()
+                .map(std::path::Path::to_path_buf)
+                .unwrap_or_default(),
+        ),
+        None => (
+            Case::parse(DEMO_CASE, "built-in demo case", "demo")?,
+            std::path::PathBuf::new(),
+        ),
+    };
+    let out = std::env::temp_dir().join(format!("fe2dem-bench-run-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let n_cells = case.specimen.nx * case.specimen.ny * 4;
+    println!(
+        "case `{}`: {}x{} Q8 ({} cells), {} load steps of {:e}, threads {}",
+        case.name,
+        case.specimen.nx,
+        case.specimen.ny,
+        n_cells,
+        steps,
+        case.loading.strain_per_step,
+        threads
+            .map(|t| t.to_string())
+            .unwrap_or_else(|| "all".into())
+    );
+    let s = run_case(
+        case,
+        &RunOptions {
+            out: out.clone(),
+            threads,
+            resume: false,
+            base_dir,
+            max_steps_this_call: Some(steps),
+        },
+    )?;
+    println!("step  newton  cell-evals  dem-steps");
+    for r in &s.rows {
+        println!(
+            "{:4}  {:6}  {:10}  {:9}",
+            r.step, r.newton_iterations, r.cell_evaluations, r.dem_steps
+        );
+    }
+    let dem_steps: u64 = s.rows.iter().map(|r| r.dem_steps).sum();
+    println!(
+        "cell evaluations: {:.1} s of {:.1} s wall = {:.1} % (the rest: FEM assembly, solve, output)",
+        s.cell_seconds,
+        s.wall_seconds,
+        100.0 * s.cell_seconds / s.wall_seconds.max(1e-12)
+    );
+    println!(
+        "DEM steps per second (all cells, all threads): {:.3e}",
+        dem_steps as f64 / s.cell_seconds.max(1e-12)
+    );
+    let _ = std::fs::remove_dir_all(&out);
+    println!("wall-seconds: {:.3}", s.wall_seconds);
     Ok(())
 }
