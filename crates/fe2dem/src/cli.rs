@@ -22,6 +22,9 @@ pub enum Command {
         /// Output folder.
         #[arg(long, default_value = "runs/demo")]
         out: PathBuf,
+        /// Do not write the report (figures, report.md) at the end.
+        #[arg(long)]
+        no_report: bool,
     },
     /// Run a multiscale case file.
     Run {
@@ -36,6 +39,9 @@ pub enum Command {
         /// Continue a killed run from its last checkpoint.
         #[arg(long)]
         resume: bool,
+        /// Do not write the report (figures, report.md) at the end.
+        #[arg(long)]
+        no_report: bool,
         /// Stop (as if killed, after writing that step's checkpoint) after N
         /// load steps of this invocation; for testing restarts.
         #[arg(long, hide = true)]

@@ -28,14 +28,15 @@ fn main() {
     let result = match cli.command {
         Command::Rve(c) => commands::rve::run(c),
         Command::Bench(c) => commands::bench::run(c),
-        Command::Demo { out } => run::demo(&out),
+        Command::Demo { out, no_report } => run::demo(&out, !no_report),
         Command::Run {
             case,
             out,
             threads,
             resume,
+            no_report,
             stop_after,
-        } => run::run_command(&case, out, threads, resume, stop_after),
+        } => run::run_command(&case, out, threads, resume, stop_after, !no_report),
         Command::Report {
             run_dir,
             compare,

@@ -629,6 +629,7 @@ pub fn run_command(
     threads: Option<usize>,
     resume: bool,
     stop_after: Option<usize>,
+    report: bool,
 ) -> anyhow::Result<()> {
     let case = Case::load(case_path)?;
     let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&case.name));
@@ -636,6 +637,7 @@ pub fn run_command(
         .parent()
         .map(Path::to_path_buf)
         .unwrap_or_default();
+    let out_dir = out.clone();
     run_case(
         case,
         &RunOptions {
@@ -646,11 +648,21 @@ pub fn run_command(
             max_steps_this_call: stop_after,
         },
     )?;
+    if report && stop_after.is_none() {
+        write_report(&out_dir)?;
+    }
+    Ok(())
+}
+
+/// The report at the end of a run: figures and report.md.
+fn write_report(out: &Path) -> anyhow::Result<()> {
+    let s = crate::report::write_report(out)?;
+    eprintln!("report: {}", s.report_md.display());
     Ok(())
 }
 
 /// `fe2dem demo [--out DIR]`: the built-in default case.
-pub fn demo(out: &Path) -> anyhow::Result<()> {
+pub fn demo(out: &Path, report: bool) -> anyhow::Result<()> {
     let case = Case::parse(DEMO_CASE, "built-in demo case", "demo")?;
     run_case(
         case,
@@ -662,6 +674,9 @@ pub fn demo(out: &Path) -> anyhow::Result<()> {
             max_steps_this_call: None,
         },
     )?;
+    if report {
+        write_report(out)?;
+    }
     println!(
         "demo written to {} (global.csv, fields.pvd, history/, cells/)",
         out.display()
