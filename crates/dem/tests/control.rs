@@ -85,7 +85,10 @@ fn drained_biaxial_holds_sigma3() {
         assert!(err(r) < 2e-2, "sigma3 {} at eps1 {}", r.sigma3, r.eps1);
     }
     let mean = res.rows.iter().map(err).sum::<f64>() / res.rows.len() as f64;
-    eprintln!("sigma3 error: mean {mean:.2e}, largest {:.2e}", res.sigma3_error);
+    eprintln!(
+        "sigma3 error: mean {mean:.2e}, largest {:.2e}",
+        res.sigma3_error
+    );
     assert!(mean < 5e-3, "mean sigma3 error {mean}");
     // Lateral strain follows; the CSV has the required columns.
     let csv = labtest::curve_csv(&res.rows);
