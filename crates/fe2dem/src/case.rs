@@ -149,6 +149,11 @@ pub struct NewtonTable {
     /// the cells' affine tangent is several times stiffer than the cells
     /// after yield, and the plain iteration then crawls).
     pub aitken: bool,
+    /// `accept_unconverged`: at the smallest sub-step, accept an iterate that
+    /// did not converge instead of stopping (as the original code goes on
+    /// after its iteration limit). Default false. Each acceptance is a
+    /// warning in run.log and counted in global.csv's `unconverged` column.
+    pub accept_unconverged: bool,
 }
 
 impl Default for NewtonTable {
@@ -160,6 +165,7 @@ impl Default for NewtonTable {
             max_iterations: 25,
             max_cuts: 6,
             aitken: true,
+            accept_unconverged: false,
         }
     }
 }
@@ -407,6 +413,7 @@ impl Case {
             max_iterations: n.max_iterations,
             max_cuts: n.max_cuts,
             aitken: n.aitken,
+            accept_unconverged: n.accept_unconverged,
             ..Default::default()
         }
     }

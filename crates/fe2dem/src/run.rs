@@ -143,7 +143,7 @@ fn csv_num(out: &mut String, v: f64) {
 
 fn global_csv(rows: &[StepRow]) -> String {
     let mut s = String::from(
-        "step,eps1,eps3,eps_v,porosity,sigma1,sigma3,p,q,debonded_total,debonded_step,newton_iterations,debonded_tension_step,debonded_shear_step,cuts\n",
+        "step,eps1,eps3,eps_v,porosity,sigma1,sigma3,p,q,debonded_total,debonded_step,newton_iterations,debonded_tension_step,debonded_shear_step,cuts,unconverged\n",
     );
     for r in rows {
         let _ = write!(s, "{},", r.step);
@@ -162,13 +162,14 @@ fn global_csv(rows: &[StepRow]) -> String {
         }
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{}",
             r.debond_total.total(),
             r.debond_step.total(),
             r.newton_iterations,
             r.debond_step.tension,
             r.debond_step.shear,
-            r.cuts
+            r.cuts,
+            r.unconverged
         );
     }
     s

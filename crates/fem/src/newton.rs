@@ -120,6 +120,13 @@ pub struct NewtonSettings {
     /// extrapolates along the slow mode. Off: plain (quasi-)Newton.
     #[serde(default)]
     pub aitken: bool,
+    /// Accept the last iterate of a sub-step that did not converge at the
+    /// smallest sub-step size (2^−max_cuts) instead of failing — as the
+    /// original code continues after its iteration limit. Never silent: each
+    /// acceptance is logged as a warning and counted in
+    /// [`StepReport::unconverged`]. Off by default.
+    #[serde(default)]
+    pub accept_unconverged: bool,
 }
 
 impl Default for NewtonSettings {
@@ -132,6 +139,7 @@ impl Default for NewtonSettings {
             divergence_limit: 1e6,
             load_stiffness: true,
             aitken: false,
+            accept_unconverged: false,
         }
     }
 }
@@ -238,6 +246,9 @@ pub struct StepReport {
     pub failures: Vec<FailedAttempt>,
     /// Global response after the step.
     pub response: GlobalResponse,
+    /// Sub-steps accepted without convergence
+    /// ([`NewtonSettings::accept_unconverged`]).
+    pub unconverged: usize,
 }
 
 impl std::fmt::Display for StepReport {
@@ -703,6 +714,7 @@ impl Solver {
             substeps: Vec::new(),
             failures: Vec::new(),
             response: GlobalResponse::default(),
+            unconverged: 0,
         };
         let mut level = self.state.substep_level.min(self.settings.max_cuts as u32);
         let mut s = 0.0_f64;
@@ -732,6 +744,24 @@ impl Solver {
                     tracing::warn!(
                         "load step {step}: sub-step [{s:.6}, {to:.6}] abandoned: {reason}"
                     );
+                    let at_smallest = level as usize >= self.settings.max_cuts;
+                    if at_smallest
+                        && self.settings.accept_unconverged
+                        && matches!(reason, StepFailure::NotConverged { .. })
+                    {
+                        tracing::warn!(
+                            "load step {step}: sub-step [{s:.6}, {to:.6}] ACCEPTED WITHOUT CONVERGENCE ({reason})"
+                        );
+                        report.unconverged += 1;
+                        self.commit(mat);
+                        report.substeps.push(SubStep {
+                            from: s,
+                            to,
+                            iterations: rows,
+                        });
+                        s = to;
+                        continue;
+                    }
                     report.failures.push(FailedAttempt {
                         from: s,
                         to,

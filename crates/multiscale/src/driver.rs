@@ -91,6 +91,10 @@ pub struct StepRow {
     pub newton_iterations: usize,
     /// Step cuts (halvings).
     pub cuts: usize,
+    /// Sub-steps accepted without convergence (only with
+    /// `NewtonSettings::accept_unconverged`).
+    #[serde(default)]
+    pub unconverged: usize,
     /// Cell evaluations in the step.
     pub cell_evaluations: u64,
     /// DEM steps in the step, all cells.
@@ -228,6 +232,7 @@ impl BiaxialRun {
             debond_total: debond.total,
             newton_iterations: report.iterations,
             cuts: report.cuts,
+            unconverged: report.unconverged,
             cell_evaluations: after.cell_evaluations - before.cell_evaluations,
             dem_steps: after.dem_steps - before.dem_steps,
         };
