@@ -471,6 +471,12 @@ fn run_in_pool(case: Case, opts: &RunOptions) -> anyhow::Result<RunSummary> {
             row.cell_evaluations,
             row.debond_step.total()
         );
+        if row.unconverged > 0 {
+            log.line(&format!(
+                "WARNING load step {step}: {} sub-step(s) accepted WITHOUT convergence (newton.accept_unconverged)",
+                row.unconverged
+            ));
+        }
         log.quiet(&format!(
             "step {step}: {msg}, {wall:.2} s, {} DEM steps",
             row.dem_steps
