@@ -289,17 +289,7 @@ pub fn prepare(a: PrepareArgs) -> anyhow::Result<()> {
             serde_json::json!({"summary": s, "report": report, "recipe": r})
         );
     } else {
-        println!("particles:    {}", s.particles);
-        println!("contacts:     {}", s.contacts);
-        println!("bonds:        {}", s.bonds);
-        println!("porosity:     {:.4}", s.porosity);
-        println!("coordination: {:.3}", s.coordination);
-        println!("rattlers:     {}", s.rattlers);
-        println!(
-            "stress (Pa, compression +): xx {:.4e}  yy {:.4e}  xy {:.4e}",
-            s.stress[0][0], s.stress[1][1], s.stress[0][1]
-        );
-        println!("unbalanced:   {:.3e}", s.unbalanced);
+        super::print_summary(&s);
         println!(
             "removed:      {} placeholders, {} rattlers; compaction porosity {:.4}",
             report.large_removed, report.rattlers_removed, report.compaction_porosity

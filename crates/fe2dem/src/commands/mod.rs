@@ -64,28 +64,47 @@ pub fn read_material(path: &Path, thickness: Option<f64>) -> anyhow::Result<Mate
     Ok(m)
 }
 
+/// Import a `.xyr` packing with `material` (default Table 1 values, the
+/// file's thickness); `cement` bonds every overlapping pair instead of the
+/// file's `bond` lines.
+pub fn import_xyr(path: &Path, material: Option<&Path>, cement: bool) -> anyhow::Result<Rve> {
+    let xyr = dem::io::read_xyr(path)?;
+    let mat = match material {
+        Some(m) => read_material(m, Some(xyr.thickness))?,
+        None => {
+            let mut m = MaterialFile::default();
+            m.material.thickness = xyr.thickness;
+            m
+        }
+    };
+    Ok(dem::packing::rve_from_xyr(&xyr, mat.material, mat.dem, cement, &path.display().to_string())?)
+}
+
+/// Print a cell summary (what `rve info` shows).
+pub fn print_summary(s: &dem::homogenize::Summary) {
+    println!("particles:    {}", s.particles);
+    println!("contacts:     {}", s.contacts);
+    println!("bonds:        {}", s.bonds);
+    println!("porosity:     {:.4}", s.porosity);
+    println!("coordination: {:.3}", s.coordination);
+    println!("rattlers:     {}", s.rattlers);
+    println!(
+        "stress (Pa, compression +): xx {:.4e}  yy {:.4e}  xy {:.4e}",
+        s.stress[0][0], s.stress[1][1], s.stress[0][1]
+    );
+    println!("unbalanced:   {:.3e}", s.unbalanced);
+    println!("thickness:    {} m", s.thickness);
+    println!("cell:         {:?}", s.cell);
+    println!("broken bonds: tension {} shear {}", s.broken[0], s.broken[1]);
+    println!("dt:           {:.3e} s", s.dt);
+}
+
 /// Load a packing: `.pack` (self-contained; `material` overrides its
 /// settings) or `.xyr` (with `material`, default Table 1 values).
 pub fn load_packing(path: &Path, material: Option<&Path>) -> anyhow::Result<Rve> {
     let is_xyr = path.extension().is_some_and(|e| e == "xyr");
     if is_xyr {
-        let xyr = dem::io::read_xyr(path)?;
-        let mat = match material {
-            Some(m) => read_material(m, Some(xyr.thickness))?,
-            None => {
-                let mut m = MaterialFile::default();
-                m.material.thickness = xyr.thickness;
-                m
-            }
-        };
-        let rve = dem::packing::rve_from_xyr(
-            &xyr,
-            mat.material,
-            mat.dem,
-            false,
-            &path.display().to_string(),
-        )?;
-        Ok::<Rve, anyhow::Error>(rve)
+        import_xyr(path, material, false)
     } else {
         let mut rve = dem::packing::load_pack(path)?;
         if let Some(m) = material {

@@ -1,9 +1,8 @@
 //! `fe2dem rve import | export | info` (and dispatch of the lab commands).
 
-use super::{lab, load_packing, read_material};
+use super::{lab, load_packing, print_summary};
 use crate::cli::RveCommand;
 use dem::homogenize;
-use dem::material::MaterialFile;
 
 /// Run an `rve` subcommand.
 pub fn run(cmd: RveCommand) -> anyhow::Result<()> {
@@ -14,22 +13,7 @@ pub fn run(cmd: RveCommand) -> anyhow::Result<()> {
             cement,
             out,
         } => {
-            let xyr = dem::io::read_xyr(&file)?;
-            let mat = match &material {
-                Some(m) => read_material(m, Some(xyr.thickness))?,
-                None => {
-                    let mut m = MaterialFile::default();
-                    m.material.thickness = xyr.thickness;
-                    m
-                }
-            };
-            let rve = dem::packing::rve_from_xyr(
-                &xyr,
-                mat.material,
-                mat.dem,
-                cement,
-                &file.display().to_string(),
-            )?;
+            let rve = super::import_xyr(&file, material.as_deref(), cement)?;
             dem::packing::save_pack(&rve, &out)?;
             print_summary(&homogenize::summary(&rve));
             Ok(())
@@ -79,25 +63,4 @@ fn plot(
         println!("wrote {}", f.display());
     }
     Ok(())
-}
-
-fn print_summary(s: &homogenize::Summary) {
-    println!("particles:    {}", s.particles);
-    println!("contacts:     {}", s.contacts);
-    println!("bonds:        {}", s.bonds);
-    println!("porosity:     {:.4}", s.porosity);
-    println!("coordination: {:.3}", s.coordination);
-    println!("rattlers:     {}", s.rattlers);
-    println!(
-        "stress (Pa, compression +): xx {:.4e}  yy {:.4e}  xy {:.4e}",
-        s.stress[0][0], s.stress[1][1], s.stress[0][1]
-    );
-    println!("unbalanced:   {:.3e}", s.unbalanced);
-    println!("thickness:    {} m", s.thickness);
-    println!("cell:         {:?}", s.cell);
-    println!(
-        "broken bonds: tension {} shear {}",
-        s.broken[0], s.broken[1]
-    );
-    println!("dt:           {:.3e} s", s.dt);
 }
