@@ -97,8 +97,17 @@ pub struct Loading {
     /// `strain_per_step` Δε1 per load step (default 1e-3, the original's 0.1 %).
     #[serde(default = "default_strain_per_step")]
     pub strain_per_step: f64,
-    /// `axial_strain`: the final ε1 (the number of steps is axial_strain / strain_per_step, rounded).
+    /// `axial_strain`: the final ε1 of a biaxial test (the number of steps is
+    /// axial_strain / strain_per_step, rounded).
+    #[serde(default)]
     pub axial_strain: f64,
+    /// `final_pressure` (hydrostatic): the pressure reached at the end (Pa);
+    /// the ramp starts at `confining_pressure`.
+    #[serde(default)]
+    pub final_pressure: f64,
+    /// `steps` (hydrostatic): load steps of the pressure ramp.
+    #[serde(default)]
+    pub steps: usize,
 }
 
 fn default_strain_per_step() -> f64 {
@@ -111,6 +120,8 @@ fn default_strain_per_step() -> f64 {
 pub enum LoadingKind {
     /// Drained biaxial compression.
     Biaxial,
+    /// Pressure on every side, ramped (the specimen's P*, paper Fig. 9).
+    Hydrostatic,
 }
 
 /// `[cell]`: where the cell comes from.
@@ -304,7 +315,29 @@ impl Case {
                 format!("must be in (0, 0.05), found {}", l.strain_per_step),
             ));
         }
-        if !(l.axial_strain.is_finite()
+        if l.kind == LoadingKind::Hydrostatic {
+            if !(l.final_pressure.is_finite() && l.final_pressure > 0.0) {
+                return Err(key_err(
+                    text,
+                    source,
+                    "loading",
+                    "final_pressure",
+                    format!(
+                        "a hydrostatic test needs final_pressure > 0 (Pa), found {}",
+                        l.final_pressure
+                    ),
+                ));
+            }
+            if l.steps == 0 {
+                return Err(key_err(
+                    text,
+                    source,
+                    "loading",
+                    "steps",
+                    "a hydrostatic test needs steps ≥ 1".into(),
+                ));
+            }
+        } else if !(l.axial_strain.is_finite()
             && l.axial_strain >= l.strain_per_step
             && l.axial_strain < 0.5)
         {
@@ -390,9 +423,17 @@ impl Case {
 
     /// Number of load steps: round(axial_strain / strain_per_step).
     pub fn steps(&self) -> usize {
-        (self.loading.axial_strain / self.loading.strain_per_step)
-            .round()
-            .max(1.0) as usize
+        match self.loading.kind {
+            LoadingKind::Hydrostatic => self.loading.steps.max(1),
+            LoadingKind::Biaxial => (self.loading.axial_strain / self.loading.strain_per_step)
+                .round()
+                .max(1.0) as usize,
+        }
+    }
+
+    /// The end pressure of a hydrostatic ramp, `None` for biaxial.
+    pub fn hydrostatic_to(&self) -> Option<f64> {
+        (self.loading.kind == LoadingKind::Hydrostatic).then_some(self.loading.final_pressure)
     }
 
     /// The Newton settings for the FEM solver.

@@ -333,6 +333,7 @@ fn run_in_pool(case: Case, opts: &RunOptions) -> anyhow::Result<RunSummary> {
         steps: case.steps(),
         newton: case.newton_settings(),
         heterogeneity: case.heterogeneity.clone(),
+        hydrostatic_to: case.hydrostatic_to(),
     };
     let (mut run, mut histories, mut pvd) = if resuming {
         let ck = load_checkpoint(&ck_path)?;

@@ -71,7 +71,19 @@ fn reduced(case: &Path) -> String {
         .get("strain_per_step")
         .cloned()
         .unwrap_or(toml::Value::Float(1e-3));
-    loading.insert("axial_strain".into(), de);
+    if loading.get("kind").and_then(|k| k.as_str()) == Some("hydrostatic") {
+        // One step of the pressure ramp, to the ramp's first increment.
+        let p0 = loading["confining_pressure"].as_float().unwrap();
+        let p1 = loading["final_pressure"].as_float().unwrap();
+        let n = loading["steps"].as_integer().unwrap() as f64;
+        loading.insert(
+            "final_pressure".into(),
+            toml::Value::Float(p0 + (p1 - p0) / n),
+        );
+        loading.insert("steps".into(), toml::Value::Integer(1));
+    } else {
+        loading.insert("axial_strain".into(), de);
+    }
     let cell = t.get_mut("cell").unwrap().as_table_mut().unwrap();
     let packing = cell["packing"].as_str().unwrap().to_string();
     if !packing.starts_with("builtin:") {
@@ -251,7 +263,8 @@ fn prepared_cells_are_small_and_read_back() {
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
         let particles = v["particles"].as_u64().unwrap();
-        assert!((600..900).contains(&particles), "{}: {v}", p.display());
+        // ~400 for the frictional benchmark cell, ~700 for the paper's.
+        assert!((300..900).contains(&particles), "{}: {v}", p.display());
         let porosity = v["porosity"].as_f64().unwrap();
         assert!((0.15..0.45).contains(&porosity), "{}: {v}", p.display());
     }

@@ -187,3 +187,43 @@ fn impossible_parameter_is_exit_2() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("nx") && err.contains("line 5"), "{err}");
 }
+
+/// A hydrostatic ramp: the bottom reaction (σ1) follows the applied
+/// pressure at every step (equilibrium; 1 % covers the Newton force
+/// tolerance of the case), and q stays small against p.
+#[test]
+fn hydrostatic_ramp_follows_the_pressure() {
+    let d = tmpdir("hydro");
+    let case = small_case(&d, 1);
+    let text = std::fs::read_to_string(&case)
+        .unwrap()
+        .replace(
+            "kind = \"biaxial\"",
+            "kind = \"hydrostatic\"\nfinal_pressure = 14e6\nsteps = 4",
+        )
+        .replace("axial_strain = 0.001\n", "");
+    std::fs::write(&case, text).unwrap();
+    let out = d.join("o");
+    run(&case, &out, &["--threads", "2", "--no-report"]);
+    let g = std::fs::read_to_string(out.join("global.csv")).unwrap();
+    let rows: Vec<Vec<f64>> = g
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|t| t.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 4);
+    for (k, r) in rows.iter().enumerate() {
+        let p = 10e6 + 1e6 * (k + 1) as f64;
+        let (sigma1, sigma3) = (r[5], r[6]);
+        assert!(
+            (sigma1 - p).abs() / p < 1e-2,
+            "step {}: sigma1 {sigma1} vs p {p}",
+            k + 1
+        );
+        assert!(
+            (sigma3 - p).abs() / p < 1e-2,
+            "step {}: sigma3 {sigma3} vs p {p}",
+            k + 1
+        );
+    }
+}

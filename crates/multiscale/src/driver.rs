@@ -44,6 +44,12 @@ pub struct BiaxialConfig {
     pub newton: NewtonSettings,
     /// Bond-strength heterogeneity; the means are the template's C_n, C_t.
     pub heterogeneity: Heterogeneity,
+    /// Hydrostatic loading instead of biaxial: the pressure on the left,
+    /// right and top edges is ramped linearly from `confining_pressure` to
+    /// this value (Pa) over `steps` steps (the bottom is supported; σ1 is
+    /// then the bottom reaction). `None`: the biaxial test.
+    #[serde(default)]
+    pub hydrostatic_to: Option<f64>,
 }
 
 impl Default for BiaxialConfig {
@@ -60,6 +66,7 @@ impl Default for BiaxialConfig {
             steps: 1,
             newton: NewtonSettings::default(),
             heterogeneity: Heterogeneity::Homogeneous,
+            hydrostatic_to: None,
         }
     }
 }
@@ -117,6 +124,8 @@ pub struct BiaxialRun {
     /// Report of the last load step (convergence table), if any.
     pub last_report: Option<StepReport>,
     load: LoadStep,
+    /// Per-step loads of a hydrostatic ramp (empty for biaxial).
+    ramp: Vec<LoadStep>,
 }
 
 fn newton_err(step: usize) -> impl Fn(fem::NewtonError) -> MultiscaleError {
@@ -181,6 +190,13 @@ impl BiaxialRun {
             config.strain_increment,
         );
         let load = LoadStep::biaxial(solver.mesh(), &b);
+        let ramp = match config.hydrostatic_to {
+            Some(p1) => fem::Hydrostatic::ramp(config.confining_pressure, p1, config.steps)
+                .iter()
+                .map(|h| LoadStep::hydrostatic(solver.mesh(), h))
+                .collect(),
+            None => Vec::new(),
+        };
         Self {
             config,
             solver,
@@ -188,6 +204,7 @@ impl BiaxialRun {
             rows,
             last_report: None,
             load,
+            ramp,
         }
     }
 
@@ -212,9 +229,14 @@ impl BiaxialRun {
         let step = self.solver.state.step;
         let before = self.material.counters();
         self.material.mark_load_step();
+        let load = if self.ramp.is_empty() {
+            &self.load
+        } else {
+            &self.ramp[step.min(self.ramp.len() - 1)]
+        };
         let report = self
             .solver
-            .step(&self.load, &mut self.material)
+            .step(load, &mut self.material)
             .map_err(newton_err(step))?;
         let after = self.material.counters();
         let r = report.response;

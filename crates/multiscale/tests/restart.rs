@@ -19,6 +19,7 @@ fn config() -> BiaxialConfig {
             strength: 1e7,
             points: None,
         }),
+        hydrostatic_to: None,
         ..BiaxialConfig::default()
     }
 }

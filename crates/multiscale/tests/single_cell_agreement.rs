@@ -35,6 +35,7 @@ fn coupled_homogeneous_specimen_matches_single_cell_biaxial() {
             ..Default::default()
         },
         heterogeneity: Heterogeneity::Homogeneous,
+        hydrostatic_to: None,
     };
     let run = run_biaxial(&config, &cell, |_, _| {}).expect("coupled run");
 

@@ -26,6 +26,7 @@ fn run(threads: usize) -> BiaxialRun {
             seed: 7,
             spacing: None,
         }),
+        hydrostatic_to: None,
         ..BiaxialConfig::default()
     };
     pool.install(|| {
