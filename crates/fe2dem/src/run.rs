@@ -435,16 +435,21 @@ fn run_in_pool(case: Case, opts: &RunOptions) -> anyhow::Result<RunSummary> {
             log.quiet(&format!("{rep}"));
         }
         let step = row.step;
-        let outputs = run.material.outputs();
-        // Histories.
-        for (k, &g) in hist_gp.iter().enumerate() {
-            let mut line = format!("{step},");
-            csv_num(&mut line, row.eps1);
-            push_gauss_row(&mut line, &run, g, &outputs[g]);
-            histories[k].push(line);
+        // Histories: only the chosen Gauss points are homogenised here.
+        {
+            let mesh = run.solver.mesh();
+            let xs = mesh.gauss_points();
+            let sub = vtk::gauss_subcells(mesh);
+            for (k, &g) in hist_gp.iter().enumerate() {
+                let mut line = format!("{step},");
+                csv_num(&mut line, row.eps1);
+                push_gauss_row(&mut line, xs[g], &sub[g], &run.material.output(g));
+                histories[k].push(line);
+            }
         }
         let last = run.finished();
         if step % case.output.every == 0 || last {
+            let outputs = run.material.outputs();
             let (vtu_rel, _) = write_fields(out, &run, step, &outputs)?;
             pvd.push((row.eps1, vtu_rel));
             vtk::write_pvd(&out.join("fields.pvd"), &pvd).context("writing fields.pvd")?;
@@ -516,16 +521,12 @@ fn write_checkpoint(
     save_checkpoint(path, &ck)
 }
 
-fn push_gauss_row(line: &mut String, run: &BiaxialRun, g: usize, o: &GaussPointOutput) {
-    let _ = run;
-    let mesh = run.solver.mesh();
-    let x = mesh.gauss_points()[g];
-    let cells = vtk::gauss_subcells(mesh);
+fn push_gauss_row(line: &mut String, x: [f64; 2], corners: &[[f64; 2]; 4], o: &GaussPointOutput) {
     for v in [x[0], x[1]] {
         line.push(',');
         csv_num(line, v);
     }
-    for c in &cells[g] {
+    for c in corners {
         for v in c {
             line.push(',');
             csv_num(line, *v);
