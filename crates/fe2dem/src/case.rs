@@ -42,8 +42,13 @@ pub struct Case {
     pub specimen: Specimen,
     /// The loading.
     pub loading: Loading,
-    /// The DEM cell put at every Gauss point.
-    pub cell: CellSource,
+    /// The DEM cell put at every Gauss point (one of `[cell]` and `[elastic]`).
+    #[serde(default)]
+    pub cell: Option<CellSource>,
+    /// A linear-elastic material instead of cells, to check a set-up in
+    /// seconds (one of `[cell]` and `[elastic]`).
+    #[serde(default)]
+    pub elastic: Option<ElasticTable>,
     /// Overrides of the packing's `[material]` (SPEC §6 names); absent: the packing's own.
     #[serde(default)]
     pub material: Option<Material>,
@@ -140,6 +145,17 @@ pub struct CellSource {
 
 fn yes() -> bool {
     true
+}
+
+/// `[elastic]`: a plane-strain hypoelastic material at every Gauss point,
+/// starting at the isotropic stress σ3.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ElasticTable {
+    /// `young` E (Pa).
+    pub young: f64,
+    /// `poisson` ν (−1 < ν < 0.5).
+    pub poisson: f64,
 }
 
 /// `[newton]`.
@@ -351,6 +367,44 @@ impl Case {
                     l.axial_strain
                 ),
             ));
+        }
+        match (&self.cell, &self.elastic) {
+            (Some(_), Some(_)) => {
+                return Err(key_err(
+                    text,
+                    source,
+                    "elastic",
+                    "young",
+                    "give either [cell] or [elastic], not both".into(),
+                ));
+            }
+            (None, None) => {
+                return Err(crate::commands::BadInput(format!(
+                    "{source}: the case needs a [cell] table (DEM cells) or an [elastic] table"
+                ))
+                .into());
+            }
+            (None, Some(e)) => {
+                if !(e.young.is_finite() && e.young > 0.0) {
+                    return Err(key_err(
+                        text,
+                        source,
+                        "elastic",
+                        "young",
+                        format!("must be > 0 (Pa), found {}", e.young),
+                    ));
+                }
+                if !(e.poisson.is_finite() && e.poisson > -1.0 && e.poisson < 0.5) {
+                    return Err(key_err(
+                        text,
+                        source,
+                        "elastic",
+                        "poisson",
+                        format!("must be in (-1, 0.5), found {}", e.poisson),
+                    ));
+                }
+            }
+            (Some(_), None) => {}
         }
         if let Some(m) = &self.material
             && let Err((key, reason)) = m.validate()

@@ -202,7 +202,10 @@ pub struct RunOptions {
 
 /// Load the cell named by the case and bring it to σ3 if asked.
 fn template_cell(case: &Case, base: &Path, log: &mut Log) -> anyhow::Result<Rve> {
-    let spec = &case.cell.packing;
+    let Some(cell) = &case.cell else {
+        return Err(BadInput("the case has no [cell] table".into()).into());
+    };
+    let spec = &cell.packing;
     let mut rve = if spec == "builtin:yade-rve-A" {
         crate::commands::bench::reference_cell()?
     } else {
@@ -233,7 +236,7 @@ fn template_cell(case: &Case, base: &Path, log: &mut Log) -> anyhow::Result<Rve>
     if cohesion_changed {
         rve.set_cohesion(mat.normal_cohesion, mat.shear_cohesion);
     }
-    if case.cell.consolidate {
+    if cell.consolidate {
         let s3 = case.loading.confining_pressure;
         let mut st = dem::Stepper::new();
         let settings = dem::control::ServoSettings {
@@ -307,6 +310,9 @@ pub fn run_case(case: Case, opts: &RunOptions) -> anyhow::Result<RunSummary> {
 }
 
 fn run_in_pool(case: Case, opts: &RunOptions) -> anyhow::Result<RunSummary> {
+    if let Some(e) = case.elastic.clone() {
+        return run_elastic(&case, e, opts);
+    }
     let out = &opts.out;
     for d in ["", "gauss", "fields", "history", "cells"] {
         std::fs::create_dir_all(out.join(d))
@@ -691,4 +697,92 @@ pub fn demo(out: &Path, report: bool) -> anyhow::Result<()> {
         out.display()
     );
     Ok(())
+}
+
+/// A case with `[elastic]` instead of cells: the same specimen, loading and
+/// Newton settings on a hypoelastic plane-strain material, writing
+/// `case.toml`, `run.log` and `global.csv` (no cell fields). For checking a
+/// set-up in seconds; no checkpoints.
+fn run_elastic(
+    case: &Case,
+    e: crate::case::ElasticTable,
+    opts: &RunOptions,
+) -> anyhow::Result<RunSummary> {
+    let out = &opts.out;
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let mut log = Log::open(&out.join("run.log"), false)?;
+    std::fs::write(
+        out.join("case.toml"),
+        format!(
+            "# fe2dem {} (elastic check)\n{}",
+            env!("CARGO_PKG_VERSION"),
+            case.to_toml()
+        ),
+    )
+    .context("writing case.toml")?;
+    let mesh = fem::Mesh::rectangle(
+        case.specimen.width,
+        case.specimen.height,
+        case.specimen.nx,
+        case.specimen.ny,
+    )?;
+    let s3 = case.loading.confining_pressure;
+    let mut mat = fem::LinearElastic::with_initial_stress(
+        mesh.n_gauss_points(),
+        e.young,
+        e.poisson,
+        -s3 * Matrix2::identity(),
+    );
+    let loads: Vec<fem::LoadStep> = match case.hydrostatic_to() {
+        Some(p1) => fem::Hydrostatic::ramp(s3, p1, case.steps())
+            .iter()
+            .map(|h| fem::LoadStep::hydrostatic(&mesh, h))
+            .collect(),
+        None => vec![fem::LoadStep::biaxial(
+            &mesh,
+            &fem::Biaxial::from_strain_increment(&mesh, s3, case.loading.strain_per_step),
+        )],
+    };
+    let mut solver = fem::Solver::new(mesh, case.newton_settings())?;
+    let t = Instant::now();
+    let mut summary = RunSummary::default();
+    log.line(&format!(
+        "elastic check of case `{}` (E = {:e} Pa, nu = {})",
+        case.name, e.young, e.poisson
+    ));
+    let mut rows = Vec::new();
+    for k in 0..case.steps() {
+        let load = &loads[k.min(loads.len() - 1)];
+        let rep = solver
+            .step(load, &mut mat)
+            .map_err(|err| anyhow::anyhow!("load step {}: {err}", k + 1))?;
+        log.quiet(&format!("{rep}"));
+        let r = rep.response;
+        rows.push(StepRow {
+            step: k + 1,
+            eps1: r.eps1,
+            sigma1: r.sigma1,
+            sigma3: r.sigma3,
+            q: r.sigma1 - r.sigma3,
+            eps3: r.eps3,
+            eps_v: r.eps_v,
+            mean_porosity: 0.0,
+            debond_step: Default::default(),
+            debond_total: Default::default(),
+            newton_iterations: rep.iterations,
+            cuts: rep.cuts,
+            unconverged: rep.unconverged,
+            cell_evaluations: 0,
+            dem_steps: 0,
+        });
+    }
+    std::fs::write(out.join("global.csv"), global_csv(&rows)).context("writing global.csv")?;
+    summary.wall_seconds = t.elapsed().as_secs_f64();
+    summary.rows = rows;
+    log.line(&format!(
+        "done {} load steps in {:.2} s",
+        case.steps(),
+        summary.wall_seconds
+    ));
+    Ok(summary)
 }

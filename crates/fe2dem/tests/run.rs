@@ -227,3 +227,61 @@ fn hydrostatic_ramp_follows_the_pressure() {
         );
     }
 }
+
+/// An `[elastic]` case runs in a blink and gives the plane-strain biaxial
+/// answer q = E ε1 / (1 − ν²) (small strain; the updated-Lagrangian
+/// hypoelastic law departs from it at O(ε1) ≈ 0.3 % here, hence 1 %).
+#[test]
+fn elastic_case_gives_the_plane_strain_modulus() {
+    let d = tmpdir("elastic");
+    let case = d.join("el.toml");
+    let text = r#"name = "el"
+[specimen]
+width = 0.05
+height = 0.05
+nx = 2
+ny = 2
+[loading]
+kind = "biaxial"
+confining_pressure = 1e6
+strain_per_step = 1e-3
+axial_strain = 3e-3
+[elastic]
+young = 1e9
+poisson = 0.25
+[newton]
+criterion = "force"
+force_tolerance = 1e-8
+aitken = false
+"#;
+    std::fs::write(&case, text).unwrap();
+    let out = d.join("o");
+    run(&case, &out, &["--no-report"]);
+    let g = std::fs::read_to_string(out.join("global.csv")).unwrap();
+    let last: Vec<f64> = g
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .map(|t| t.parse().unwrap())
+        .collect();
+    let (eps1, q) = (last[1], last[8]);
+    let expected = 1e9 * eps1 / (1.0 - 0.25f64 * 0.25);
+    assert!(
+        (q - expected).abs() / expected < 1e-2,
+        "q {q} vs {expected}"
+    );
+
+    // [cell] and [elastic] together: an error naming the table.
+    let both = format!("{text}[cell]\npacking = \"x.pack\"\n");
+    std::fs::write(&case, both).unwrap();
+    let o = bin()
+        .arg("run")
+        .arg(&case)
+        .arg("--out")
+        .arg(d.join("o2"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("either [cell] or [elastic]"));
+}
