@@ -47,7 +47,8 @@ struct Checkpoint {
 
 fn save_checkpoint(path: &Path, ck: &Checkpoint) -> anyhow::Result<()> {
     let raw = postcard::to_allocvec(ck).context("encoding the checkpoint")?;
-    let body = zstd::encode_all(&raw[..], 3).context("compressing the checkpoint")?;
+    // Level 1: a Case I checkpoint holds ~100 MB of cell state, written every step.
+    let body = zstd::encode_all(&raw[..], 1).context("compressing the checkpoint")?;
     let tmp = path.with_extension("bin.tmp");
     let mut f =
         std::fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
