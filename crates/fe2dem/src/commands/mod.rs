@@ -77,7 +77,13 @@ pub fn import_xyr(path: &Path, material: Option<&Path>, cement: bool) -> anyhow:
             m
         }
     };
-    Ok(dem::packing::rve_from_xyr(&xyr, mat.material, mat.dem, cement, &path.display().to_string())?)
+    Ok(dem::packing::rve_from_xyr(
+        &xyr,
+        mat.material,
+        mat.dem,
+        cement,
+        &path.display().to_string(),
+    )?)
 }
 
 /// Print a cell summary (what `rve info` shows).
@@ -95,7 +101,10 @@ pub fn print_summary(s: &dem::homogenize::Summary) {
     println!("unbalanced:   {:.3e}", s.unbalanced);
     println!("thickness:    {} m", s.thickness);
     println!("cell:         {:?}", s.cell);
-    println!("broken bonds: tension {} shear {}", s.broken[0], s.broken[1]);
+    println!(
+        "broken bonds: tension {} shear {}",
+        s.broken[0], s.broken[1]
+    );
     println!("dt:           {:.3e} s", s.dt);
 }
 
