@@ -23,7 +23,7 @@ pub(crate) struct Body {
     pub y: f64,
     pub vx: f64,
     pub vy: f64,
-    /// Total angular velocity (fluctuation + affine spin).
+    /// Fluctuating angular velocity (the affine spin is added per pair).
     pub w: f64,
     pub r: f64,
     /// 1/m and 1/I, for the integration.
@@ -85,6 +85,8 @@ impl Default for Block {
 /// Read-only inputs of the compute phase for one block.
 pub(crate) struct Consts {
     pub l: [f64; 4],
+    /// Affine spin ½(L_yx − L_xy).
+    pub spin: f64,
     pub dt: f64,
     pub tan_phi: f64,
 }
@@ -248,8 +250,8 @@ pub(crate) fn force_pass(
             block.ly[q] = bj.y + h10 * kx + h11 * ky - bi.y;
             block.dvx[q] = bj.vx - bi.vx;
             block.dvy[q] = bj.vy - bi.vy;
-            block.wi[q] = bi.w;
-            block.wj[q] = bj.w;
+            block.wi[q] = bi.w + c.spin;
+            block.wj[q] = bj.w + c.spin;
             block.ri[q] = bi.r;
             block.rj[q] = bj.r;
             block.st[q] = state[p] as u8;

@@ -51,7 +51,17 @@ impl Verlet {
     /// by at most 2 max|d| + ‖F − I‖ max|l|; the list is safe while that stays
     /// below the skin.
     pub fn needs_rebuild(&self, cell: &PeriodicCell, pos: &[[f64; 2]]) -> bool {
-        if self.pos_ref.len() != pos.len() {
+        self.pos_ref.len() != pos.len() || self.needs_rebuild_with(cell, pos.iter().copied())
+    }
+
+    /// [`Verlet::needs_rebuild`] over positions given by an iterator (in
+    /// disk order, as many as at the last build).
+    pub fn needs_rebuild_with(
+        &self,
+        cell: &PeriodicCell,
+        pos: impl Iterator<Item = [f64; 2]>,
+    ) -> bool {
+        if self.pos_ref.is_empty() {
             return true;
         }
         let f = cell.h * self.h_ref_inv;
@@ -64,12 +74,14 @@ impl Verlet {
         let lim2 = (0.5 * budget) * (0.5 * budget);
         let (f00, f01, f10, f11) = (f[(0, 0)], f[(0, 1)], f[(1, 0)], f[(1, 1)]);
         let mut max2 = 0.0f64;
-        for (x, x0) in pos.iter().zip(&self.pos_ref) {
+        let mut count = 0usize;
+        for (x, x0) in pos.zip(&self.pos_ref) {
             let dx = x[0] - (f00 * x0[0] + f01 * x0[1]);
             let dy = x[1] - (f10 * x0[0] + f11 * x0[1]);
             max2 = max2.max(dx * dx + dy * dy);
+            count += 1;
         }
-        max2 >= lim2
+        count != self.pos_ref.len() || max2 >= lim2
     }
 
     /// Wrap disks into the cell, rebuild the candidate list and carry the

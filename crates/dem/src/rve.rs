@@ -410,31 +410,43 @@ impl Stepper {
 
     /// One DEM step of `rve`.
     pub fn step(&mut self, rve: &mut Rve) {
-        let t0 = self.timing.then(Instant::now);
-        if rve.verlet.needs_rebuild(&rve.cell, &rve.parts.pos) {
-            let stiff = rve.stiffness();
-            rve.verlet
-                .build(&rve.cell, &mut rve.parts, &mut rve.pairs, stiff);
-        }
-        let t1 = self.timing.then(Instant::now);
-        self.forces(rve);
-        let t2 = self.timing.then(Instant::now);
-        self.integrate(rve);
-        rve.steps += 1;
-        if let (Some(t0), Some(t1), Some(t2)) = (t0, t1, t2) {
-            let t3 = Instant::now();
-            self.times.detection += t1 - t0;
-            self.times.forces += t2 - t1;
-            self.times.integration += t3 - t2;
-            self.times.steps += 1;
-        }
+        self.run(rve, 1);
     }
 
-    /// `n` steps of `rve`.
+    /// `n` steps of `rve`. The disks' kinematics live in the packed
+    /// `body` array during the run and are written back to `rve.parts` at
+    /// its end (and around neighbour-list rebuilds).
     pub fn run(&mut self, rve: &mut Rve, n: u64) {
-        for _ in 0..n {
-            self.step(rve);
+        if n == 0 {
+            return;
         }
+        self.pack(rve);
+        for _ in 0..n {
+            let t0 = self.timing.then(Instant::now);
+            if rve
+                .verlet
+                .needs_rebuild_with(&rve.cell, self.body.iter().map(|b| [b.x, b.y]))
+            {
+                self.unpack(rve);
+                let stiff = rve.stiffness();
+                rve.verlet
+                    .build(&rve.cell, &mut rve.parts, &mut rve.pairs, stiff);
+                self.pack(rve);
+            }
+            let t1 = self.timing.then(Instant::now);
+            self.force_pass(rve);
+            let t2 = self.timing.then(Instant::now);
+            self.integrate(rve);
+            rve.steps += 1;
+            if let (Some(t0), Some(t1), Some(t2)) = (t0, t1, t2) {
+                let t3 = Instant::now();
+                self.times.detection += t1 - t0;
+                self.times.forces += t2 - t1;
+                self.times.integration += t3 - t2;
+                self.times.steps += 1;
+            }
+        }
+        self.unpack(rve);
     }
 
     /// Apply the deformation increment ∇Δu (w.r.t. the current configuration,
@@ -449,29 +461,49 @@ impl Stepper {
         n
     }
 
+    /// Pack the disks' kinematics for the force pass and integration.
+    fn pack(&mut self, rve: &Rve) {
+        let p = &rve.parts;
+        self.body.clear();
+        self.body.extend((0..p.len()).map(|i| Body {
+            x: p.pos[i][0],
+            y: p.pos[i][1],
+            vx: p.vel[i][0],
+            vy: p.vel[i][1],
+            w: p.ang_vel[i],
+            r: p.radius[i],
+            inv_m: 1.0 / p.mass[i],
+            inv_i: 1.0 / p.inertia[i],
+        }));
+    }
+
+    /// Write the packed kinematics back to the cell's particle arrays.
+    fn unpack(&self, rve: &mut Rve) {
+        let p = &mut rve.parts;
+        for (i, b) in self.body.iter().enumerate() {
+            p.pos[i] = [b.x, b.y];
+            p.vel[i] = [b.vx, b.vy];
+            p.ang_vel[i] = b.w;
+        }
+    }
+
     /// The force pass: updates every listed pair's contact (creating,
     /// updating, breaking, removing) and accumulates forces and torques
     /// (the bonded linear law; see [`crate::kernel`]).
     pub fn forces(&mut self, rve: &mut Rve) {
+        self.pack(rve);
+        self.force_pass(rve);
+    }
+
+    fn force_pass(&mut self, rve: &mut Rve) {
         let n = rve.parts.len();
-        let spin = rve.cell.spin();
-        self.body.clear();
-        self.body.extend((0..n).map(|i| Body {
-            x: rve.parts.pos[i][0],
-            y: rve.parts.pos[i][1],
-            vx: rve.parts.vel[i][0],
-            vy: rve.parts.vel[i][1],
-            w: rve.parts.ang_vel[i] + spin,
-            r: rve.parts.radius[i],
-            inv_m: 1.0 / rve.parts.mass[i],
-            inv_i: 1.0 / rve.parts.inertia[i],
-        }));
         self.acc.clear();
         self.acc.resize(n, [0.0; 4]);
         let h = rve.cell.h;
         let lg = rve.cell.vel_grad;
         let consts = kernel::Consts {
             l: [lg[(0, 0)], lg[(0, 1)], lg[(1, 0)], lg[(1, 1)]],
+            spin: rve.cell.spin(),
             dt: rve.dt,
             tan_phi: rve.material.tan_phi(),
         };
@@ -510,11 +542,9 @@ impl Stepper {
         let lg = rve.cell.vel_grad;
         let spin = rve.cell.spin();
         let (l00, l01, l10, l11) = (lg[(0, 0)], lg[(0, 1)], lg[(1, 0)], lg[(1, 1)]);
-        let parts = &mut rve.parts;
-        let n = parts.len();
         // 1 − α sign(s) for s > 0, s < 0 (bitwise what the formula gives).
         let (f_pos, f_neg) = (1.0 - alpha, 1.0 + alpha);
-        let damp = |a: f64, v: f64, _alpha: f64, dt: f64| -> f64 {
+        let damp = |a: f64, v: f64| -> f64 {
             let s = a * (v + 0.5 * dt * a);
             let f = if s > 0.0 {
                 f_pos
@@ -525,26 +555,20 @@ impl Stepper {
             };
             a * f
         };
-        let (pos, vel, w, rot) = (
-            &mut parts.pos[..n],
-            &mut parts.vel[..n],
-            &mut parts.ang_vel[..n],
-            &mut parts.rot[..n],
-        );
+        let n = self.body.len();
+        let rot = &mut rve.parts.rot[..n];
         let acc = &self.acc[..n];
-        let body = &self.body[..n];
-        for i in 0..n {
-            let inv_m = body[i].inv_m;
-            let ax = damp(acc[i][0] * inv_m, vel[i][0], alpha, dt);
-            let ay = damp(acc[i][1] * inv_m, vel[i][1], alpha, dt);
-            let aw = damp(acc[i][2] * body[i].inv_i, w[i], alpha, dt);
-            vel[i][0] += ax * dt;
-            vel[i][1] += ay * dt;
-            w[i] += aw * dt;
-            let (x, y) = (pos[i][0], pos[i][1]);
-            pos[i][0] = x + (l00 * x + l01 * y + vel[i][0]) * dt;
-            pos[i][1] = y + (l10 * x + l11 * y + vel[i][1]) * dt;
-            rot[i] += (w[i] + spin) * dt;
+        for (i, b) in self.body.iter_mut().enumerate() {
+            let ax = damp(acc[i][0] * b.inv_m, b.vx);
+            let ay = damp(acc[i][1] * b.inv_m, b.vy);
+            let aw = damp(acc[i][2] * b.inv_i, b.w);
+            b.vx += ax * dt;
+            b.vy += ay * dt;
+            b.w += aw * dt;
+            let (x, y) = (b.x, b.y);
+            b.x = x + (l00 * x + l01 * y + b.vx) * dt;
+            b.y = y + (l10 * x + l11 * y + b.vy) * dt;
+            rot[i] += (b.w + spin) * dt;
         }
         rve.cell.advance(dt);
     }
