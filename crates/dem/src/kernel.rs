@@ -91,20 +91,26 @@ pub(crate) struct Consts {
     pub tan_phi: f64,
 }
 
-/// Compute phase over `m` pairs of a block; `kn`… `fs0` are the block's
-/// slices of the pair arrays.
+/// The block's slices of the pair arrays read by the compute phase.
+#[derive(Clone, Copy)]
+struct PairIn<'a> {
+    kn: &'a [f64],
+    kt: &'a [f64],
+    an: &'a [f64],
+    at: &'a [f64],
+    fs0: &'a [f64],
+}
+
+/// Compute phase over `m` pairs of a block.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn compute_body(
-    b: &mut Block,
-    m: usize,
-    c: &Consts,
-    kn: &[f64],
-    kt: &[f64],
-    an: &[f64],
-    at: &[f64],
-    fs0: &[f64],
-) {
+fn compute_body(b: &mut Block, m: usize, c: &Consts, pin: PairIn<'_>) {
+    let PairIn {
+        kn,
+        kt,
+        an,
+        at,
+        fs0,
+    } = pin;
     let [l00, l01, l10, l11] = c.l;
     let (dt, tan_phi) = (c.dt, c.tan_phi);
     let (kn, kt, an, at, fs0) = (&kn[..m], &kt[..m], &an[..m], &at[..m], &fs0[..m]);
@@ -156,32 +162,12 @@ fn compute_body(
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-#[allow(clippy::too_many_arguments)]
-unsafe fn compute_avx2(
-    b: &mut Block,
-    m: usize,
-    c: &Consts,
-    kn: &[f64],
-    kt: &[f64],
-    an: &[f64],
-    at: &[f64],
-    fs0: &[f64],
-) {
-    compute_body(b, m, c, kn, kt, an, at, fs0)
+unsafe fn compute_avx2(b: &mut Block, m: usize, c: &Consts, pin: PairIn<'_>) {
+    compute_body(b, m, c, pin)
 }
 
-#[allow(clippy::too_many_arguments)]
-fn compute_base(
-    b: &mut Block,
-    m: usize,
-    c: &Consts,
-    kn: &[f64],
-    kt: &[f64],
-    an: &[f64],
-    at: &[f64],
-    fs0: &[f64],
-) {
-    compute_body(b, m, c, kn, kt, an, at, fs0)
+fn compute_base(b: &mut Block, m: usize, c: &Consts, pin: PairIn<'_>) {
+    compute_body(b, m, c, pin)
 }
 
 /// Whether the CPU runs the AVX2 compute phase (detected once).
@@ -258,47 +244,24 @@ pub(crate) fn force_pass(
         }
         // Compute.
         let r = base..base + m;
-        let fs0 = &fsv[r.clone()];
+        let pin = PairIn {
+            kn: &kn[r.clone()],
+            kt: &kt[r.clone()],
+            an: &an[r.clone()],
+            at: &at[r.clone()],
+            fs0: &fsv[r],
+        };
         #[cfg(target_arch = "x86_64")]
         if avx2 {
             // SAFETY: `avx2` is true only when the CPU reports AVX2 (has_avx2).
-            unsafe {
-                compute_avx2(
-                    block,
-                    m,
-                    c,
-                    &kn[r.clone()],
-                    &kt[r.clone()],
-                    &an[r.clone()],
-                    &at[r.clone()],
-                    fs0,
-                )
-            }
+            unsafe { compute_avx2(block, m, c, pin) }
         } else {
-            compute_base(
-                block,
-                m,
-                c,
-                &kn[r.clone()],
-                &kt[r.clone()],
-                &an[r.clone()],
-                &at[r.clone()],
-                fs0,
-            )
+            compute_base(block, m, c, pin)
         }
         #[cfg(not(target_arch = "x86_64"))]
         {
             let _ = avx2;
-            compute_base(
-                block,
-                m,
-                c,
-                &kn[r.clone()],
-                &kt[r.clone()],
-                &an[r.clone()],
-                &at[r.clone()],
-                fs0,
-            )
+            compute_base(block, m, c, pin)
         }
         // Scatter (and the rare cases, by the scalar law).
         for q in 0..m {

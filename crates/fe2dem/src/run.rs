@@ -603,34 +603,19 @@ fn write_fields(
             values: values.iter().map(|v| v[k]).collect(),
         })
         .collect();
-    fields.push(vtk::Field {
-        name: "debond_step_tension",
-        values: outputs
-            .iter()
-            .map(|o| o.debond_load_step.tension as f64)
-            .collect(),
-    });
-    fields.push(vtk::Field {
-        name: "debond_step_shear",
-        values: outputs
-            .iter()
-            .map(|o| o.debond_load_step.shear as f64)
-            .collect(),
-    });
-    fields.push(vtk::Field {
-        name: "debond_total_tension",
-        values: outputs
-            .iter()
-            .map(|o| o.debond_total.tension as f64)
-            .collect(),
-    });
-    fields.push(vtk::Field {
-        name: "debond_total_shear",
-        values: outputs
-            .iter()
-            .map(|o| o.debond_total.shear as f64)
-            .collect(),
-    });
+    type Count = fn(&GaussPointOutput) -> u64;
+    let by_mode: [(&str, Count); 4] = [
+        ("debond_step_tension", |o| o.debond_load_step.tension),
+        ("debond_step_shear", |o| o.debond_load_step.shear),
+        ("debond_total_tension", |o| o.debond_total.tension),
+        ("debond_total_shear", |o| o.debond_total.shear),
+    ];
+    for (name, count) in by_mode {
+        fields.push(vtk::Field {
+            name,
+            values: outputs.iter().map(|o| count(o) as f64).collect(),
+        });
+    }
     let rel = format!("fields/step_{step:04}.vtu");
     let vtu = out.join(&rel);
     vtk::write_vtu(&vtu, mesh, &run.solver.state.displacement, &fields)
