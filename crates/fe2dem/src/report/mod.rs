@@ -220,6 +220,18 @@ fn headline(run: &RunDir, st: &Stages, on: (Option<usize>, bool)) -> Vec<(String
             .map(|t| t[last])
             .unwrap_or_else(|| g.debonded_step.iter().filter(|v| v.is_finite()).sum());
         rows.push(("bonds broken in all".into(), format!("{total:.0}")));
+        if let Some(u) = &g.unconverged {
+            let n: f64 = u.iter().filter(|v| v.is_finite()).sum();
+            let steps = u.iter().filter(|v| **v > 0.0).count();
+            if n > 0.0 {
+                rows.push((
+                    "**sub-steps accepted without Newton convergence**".into(),
+                    format!(
+                        "{n:.0} in {steps} load steps (newton.accept_unconverged; see run.log)"
+                    ),
+                ));
+            }
+        }
     }
     let at = |i: Option<usize>| {
         i.map_or("not found".to_string(), |i| {

@@ -115,6 +115,8 @@ pub struct Global {
     pub debonded_step: Vec<f64>,
     /// Bonds broken since cementation.
     pub debonded_total: Option<Vec<f64>>,
+    /// Sub-steps accepted without Newton convergence, per step (if recorded).
+    pub unconverged: Option<Vec<f64>>,
 }
 
 impl Global {
@@ -133,6 +135,7 @@ impl Global {
             sigma3: t.col("sigma3"),
             debonded_step: t.req("debonded_step")?,
             debonded_total: t.col("debonded_total"),
+            unconverged: t.col("unconverged"),
         })
     }
 
