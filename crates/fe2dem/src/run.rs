@@ -421,7 +421,31 @@ fn run_in_pool(case: Case, opts: &RunOptions) -> anyhow::Result<RunSummary> {
             break;
         }
         let t = Instant::now();
-        let row = match run.step() {
+        // A ticker shows the Newton iteration and the cells done inside the step.
+        let counter = run.material.progress_counter();
+        let n_cells = run.material.state().len().max(1) as u64;
+        let start = counter.load(std::sync::atomic::Ordering::Relaxed);
+        let stop = std::sync::atomic::AtomicBool::new(false);
+        let next = run.steps_done() + 1;
+        let result = std::thread::scope(|sc| {
+            let bar = bar.clone();
+            let (counter, stop) = (&counter, &stop);
+            sc.spawn(move || {
+                while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                    let c = counter.load(std::sync::atomic::Ordering::Relaxed) - start;
+                    bar.set_message(format!(
+                        "load step {next}: Newton iteration {}, cells {}/{n_cells}",
+                        c / n_cells + 1,
+                        c % n_cells
+                    ));
+                    std::thread::sleep(std::time::Duration::from_millis(200));
+                }
+            });
+            let r = run.step();
+            stop.store(true, std::sync::atomic::Ordering::Relaxed);
+            r
+        });
+        let row = match result {
             Ok(r) => r,
             Err(e) => {
                 bar.abandon();

@@ -203,6 +203,9 @@ pub struct DemMaterial {
     trial_ready: bool,
     /// Wall time spent in `evaluate` (s); not part of the state.
     eval_seconds: f64,
+    /// Cells evaluated so far, counted as they finish (for a live progress
+    /// display from another thread; not part of the state).
+    progress: std::sync::Arc<std::sync::atomic::AtomicU64>,
 }
 
 impl DemMaterial {
@@ -237,6 +240,7 @@ impl DemMaterial {
             trial_steps: vec![0; n],
             trial_ready: false,
             eval_seconds: 0.0,
+            progress: Default::default(),
         }
     }
 
@@ -244,6 +248,12 @@ impl DemMaterial {
     /// homogenisation) since this material was made (s).
     pub fn evaluation_seconds(&self) -> f64 {
         self.eval_seconds
+    }
+
+    /// A shared counter of the cells evaluated so far, incremented as each
+    /// cell finishes (read it from another thread for progress).
+    pub fn progress_counter(&self) -> std::sync::Arc<std::sync::atomic::AtomicU64> {
+        self.progress.clone()
     }
 
     /// The committed state (serialise it to checkpoint).
@@ -367,6 +377,7 @@ impl BatchMaterial for DemMaterial {
             self.trial = self.state.cells.clone();
         }
         let committed = &self.state.cells[..];
+        let progress = &*self.progress;
         self.trial
             .par_iter_mut()
             .zip(self.trial_steps.par_iter_mut())
@@ -383,6 +394,7 @@ impl BatchMaterial for DemMaterial {
                     stress: -homogenize::stress(trial),
                     tangent: homogenize::tangent(trial),
                 };
+                progress.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             });
         self.trial_grad.copy_from_slice(grad_du);
         self.eval_seconds += t0.elapsed().as_secs_f64();
