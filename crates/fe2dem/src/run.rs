@@ -260,6 +260,8 @@ fn template_cell(case: &Case, base: &Path, log: &mut Log) -> anyhow::Result<Rve>
 /// The run log (`run.log`), also echoed to stderr at `info`.
 pub struct Log {
     file: std::fs::File,
+    /// The progress bar, if one is shown: terminal lines go above it.
+    bar: Option<indicatif::ProgressBar>,
 }
 
 impl Log {
@@ -271,12 +273,15 @@ impl Log {
             .truncate(!append)
             .open(path)
             .with_context(|| format!("opening {}", path.display()))?;
-        Ok(Self { file })
+        Ok(Self { file, bar: None })
     }
 
     fn line(&mut self, s: &str) {
         let _ = writeln!(self.file, "{s}");
-        eprintln!("{s}");
+        match &self.bar {
+            Some(b) => b.suspend(|| eprintln!("{s}")),
+            None => eprintln!("{s}"),
+        }
     }
 
     fn quiet(&mut self, s: &str) {
@@ -411,6 +416,7 @@ fn run_in_pool(case: Case, opts: &RunOptions) -> anyhow::Result<RunSummary> {
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     bar.set_position(run.steps_done() as u64);
+    log.bar = Some(bar.clone());
     let mut done_now = 0usize;
     let t_run = Instant::now();
     let cell_s0 = run.material.evaluation_seconds();
