@@ -162,7 +162,8 @@ pub struct ElasticTable {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct NewtonTable {
-    /// `criterion`: "displacement" (‖δu‖/‖Δu‖, the original's), "force" or "both".
+    /// `criterion`: "displacement" (‖δu‖/‖Δu‖, the original's), "force", "both"
+    /// (each below its tolerance) or "either" (one of them below its tolerance).
     pub criterion: CriterionKind,
     /// `tolerance` of the displacement ratio (default 1e-2, the original's).
     pub tolerance: f64,
@@ -181,6 +182,26 @@ pub struct NewtonTable {
     /// after its iteration limit). Default false. Each acceptance is a
     /// warning in run.log and counted in global.csv's `unconverged` column.
     pub accept_unconverged: bool,
+    /// `tangent`: "material" (the cells' affine tangent at every iteration, as
+    /// the original) or "secant" (per Gauss point Broyden updates from the
+    /// cells' observed response within a step; see fem::Tangent).
+    pub tangent: TangentKind,
+    /// `secant_floor`: the secant stiffness along a probed direction is kept
+    /// at or above this fraction of the cell's affine one (default 0.05).
+    pub secant_floor: f64,
+    /// `secant_min_step`: a probe shorter than this fraction of |∇Δu| does not
+    /// update the secant (default 0.1: shorter ones measure DEM noise).
+    pub secant_min_step: f64,
+}
+
+/// Tangent of the Newton iterations.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TangentKind {
+    /// The material's own tangent.
+    Material,
+    /// Broyden secant updates per Gauss point.
+    Secant,
 }
 
 impl Default for NewtonTable {
@@ -193,6 +214,9 @@ impl Default for NewtonTable {
             max_cuts: 6,
             aitken: true,
             accept_unconverged: false,
+            tangent: TangentKind::Material,
+            secant_floor: 0.05,
+            secant_min_step: 0.1,
         }
     }
 }
@@ -207,6 +231,8 @@ pub enum CriterionKind {
     Force,
     /// Both.
     Both,
+    /// Either ratio below its tolerance.
+    Either,
 }
 
 /// `[output]`.
@@ -444,6 +470,24 @@ impl Case {
                 format!("must be in (0, 1), found {}", n.force_tolerance),
             ));
         }
+        if !(n.secant_floor.is_finite() && (-1.0..=1.0).contains(&n.secant_floor)) {
+            return Err(key_err(
+                text,
+                source,
+                "newton",
+                "secant_floor",
+                format!("must be in [-1, 1], found {}", n.secant_floor),
+            ));
+        }
+        if !(n.secant_min_step.is_finite() && (0.0..1.0).contains(&n.secant_min_step)) {
+            return Err(key_err(
+                text,
+                source,
+                "newton",
+                "secant_min_step",
+                format!("must be in [0, 1), found {}", n.secant_min_step),
+            ));
+        }
         if n.max_iterations == 0 {
             return Err(key_err(
                 text,
@@ -502,6 +546,10 @@ impl Case {
                 displacement: n.tolerance,
                 force: n.force_tolerance,
             },
+            CriterionKind::Either => fem::Criterion::Either {
+                displacement: n.tolerance,
+                force: n.force_tolerance,
+            },
         };
         fem::NewtonSettings {
             criterion,
@@ -509,6 +557,13 @@ impl Case {
             max_cuts: n.max_cuts,
             aitken: n.aitken,
             accept_unconverged: n.accept_unconverged,
+            tangent: match n.tangent {
+                TangentKind::Material => fem::Tangent::Material,
+                TangentKind::Secant => fem::Tangent::Secant {
+                    floor: n.secant_floor,
+                    min_step: n.secant_min_step,
+                },
+            },
             ..Default::default()
         }
     }

@@ -144,7 +144,7 @@ fn csv_num(out: &mut String, v: f64) {
 
 fn global_csv(rows: &[StepRow]) -> String {
     let mut s = String::from(
-        "step,eps1,eps3,eps_v,porosity,sigma1,sigma3,p,q,debonded_total,debonded_step,newton_iterations,debonded_tension_step,debonded_shear_step,cuts,unconverged\n",
+        "step,eps1,eps3,eps_v,porosity,sigma1,sigma3,p,q,debonded_total,debonded_step,newton_iterations,debonded_tension_step,debonded_shear_step,cuts,unconverged,force_ratio\n",
     );
     for r in rows {
         let _ = write!(s, "{},", r.step);
@@ -163,14 +163,15 @@ fn global_csv(rows: &[StepRow]) -> String {
         }
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{:e}",
             r.debond_total.total(),
             r.debond_step.total(),
             r.newton_iterations,
             r.debond_step.tension,
             r.debond_step.shear,
             r.cuts,
-            r.unconverged
+            r.unconverged,
+            r.force_ratio
         );
     }
     s
@@ -788,6 +789,7 @@ fn run_elastic(
             newton_iterations: rep.iterations,
             cuts: rep.cuts,
             unconverged: rep.unconverged,
+            force_ratio: rep.accepted_force_ratio(),
             cell_evaluations: 0,
             dem_steps: 0,
         });

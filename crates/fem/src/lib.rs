@@ -31,5 +31,6 @@ pub use materials::linear_elastic::LinearElastic;
 pub use mesh::Mesh;
 pub use newton::{
     Criterion, FemState, GlobalResponse, IterationRecord, NewtonSettings, Solver, StepReport,
+    Tangent,
 };
 pub use quadrature::QuadratureRule;

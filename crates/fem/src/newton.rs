@@ -42,7 +42,7 @@ use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::sparse::SparseColMatRef;
 use faer::sparse::linalg::lu::{LuRef, NumericLu, SymbolicLu, factorize_symbolic_lu};
 use faer::{Conj, MatMut, Par};
-use nalgebra::Matrix2;
+use nalgebra::{Matrix2, Matrix4, Vector4};
 use serde::{Deserialize, Serialize};
 
 use crate::assembly::{
@@ -73,6 +73,17 @@ pub enum Criterion {
         /// Force-ratio tolerance.
         force: f64,
     },
+    /// One of the ratios below its tolerance: converged in the force sense
+    /// or in the original code's displacement sense. With a tangent much
+    /// stiffer than the material the displacement ratio understates the
+    /// remaining error; the force ratio reached is recorded in every
+    /// [`IterationRecord`] (and the run's global.csv).
+    Either {
+        /// Displacement-ratio tolerance.
+        displacement: f64,
+        /// Force-ratio tolerance.
+        force: f64,
+    },
 }
 
 impl Default for Criterion {
@@ -91,6 +102,10 @@ impl Criterion {
                 displacement,
                 force,
             } => displacement_ratio < displacement && force_ratio < force,
+            Criterion::Either {
+                displacement,
+                force,
+            } => displacement_ratio < displacement || force_ratio < force,
         }
     }
 }
@@ -127,6 +142,35 @@ pub struct NewtonSettings {
     /// [`StepReport::unconverged`]. Off by default.
     #[serde(default)]
     pub accept_unconverged: bool,
+    /// Which tangent the iterations assemble (see [`Tangent`]).
+    #[serde(default)]
+    pub tangent: Tangent,
+}
+
+/// The tangent the Newton iterations assemble.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub enum Tangent {
+    /// The material's own tangent at every iteration (for the DEM cells the
+    /// affine contact-stiffness tangent, as the original code).
+    #[default]
+    Material,
+    /// Per Gauss point Broyden (secant) updates of the tangent within a
+    /// sub-step: after each evaluation, with s = G_k − G_{k−1} and
+    /// y = σ_k − σ_{k−1} (k = 0 the committed state), D ← D + (y − D s) sᵀ/(sᵀs),
+    /// so that D reproduces the material's observed response along the
+    /// direction just probed and keeps its stiffness in the others. Every
+    /// sub-step starts from the committed state's stored tangent. An update is
+    /// skipped where |s| < `min_step`·|G_k| (a small s measures the material's
+    /// noise, not its stiffness), and the stiffness along s is floored at
+    /// `floor` times the material's own along s (a negative or vanishing
+    /// secant of a softening or noisy cell would make K indefinite or
+    /// singular). Needs no extra material evaluations.
+    Secant {
+        /// Floor of sᵀDs/sᵀs as a fraction of the material tangent's.
+        floor: f64,
+        /// Smallest |s|/|G_k| that updates D.
+        min_step: f64,
+    },
 }
 
 impl Default for NewtonSettings {
@@ -140,6 +184,7 @@ impl Default for NewtonSettings {
             load_stiffness: true,
             aitken: false,
             accept_unconverged: false,
+            tangent: Tangent::Material,
         }
     }
 }
@@ -251,6 +296,19 @@ pub struct StepReport {
     pub unconverged: usize,
 }
 
+impl StepReport {
+    /// The largest force ratio ‖R‖/‖f‖ of the accepted iterates (the last
+    /// row of each accepted sub-step): how far from equilibrium the step was
+    /// left. 0 for a step with no sub-step.
+    pub fn accepted_force_ratio(&self) -> f64 {
+        self.substeps
+            .iter()
+            .filter_map(|s| s.iterations.last())
+            .map(|r| r.force_ratio)
+            .fold(0.0, f64::max)
+    }
+}
+
 impl std::fmt::Display for StepReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let r = &self.response;
@@ -308,6 +366,57 @@ pub(crate) struct Scratch {
     prescribed: Vec<f64>,
     grads: Vec<Matrix2<f64>>,
     pub responses: Vec<MaterialResponse>,
+    /// Secant memory per Gauss point: the last probed G and σ and the
+    /// current D ([`Tangent::Secant`]).
+    secant: Vec<SecantPoint>,
+}
+
+/// What [`Tangent::Secant`] remembers of one Gauss point within a sub-step.
+#[derive(Clone, Copy, Debug)]
+struct SecantPoint {
+    grad: Matrix2<f64>,
+    stress: Matrix2<f64>,
+    tangent: Matrix4<f64>,
+}
+
+impl SecantPoint {
+    /// The memory at the committed state (G = 0).
+    fn committed(r: &MaterialResponse) -> Self {
+        Self {
+            grad: Matrix2::zeros(),
+            stress: r.stress,
+            tangent: r.tangent,
+        }
+    }
+
+    /// Takes the new evaluation (G, σ, the material's tangent D_m) and
+    /// returns the updated D.
+    fn update(
+        &mut self,
+        grad: &Matrix2<f64>,
+        r: &MaterialResponse,
+        floor: f64,
+        min_step: f64,
+    ) -> Matrix4<f64> {
+        let flat = |m: &Matrix2<f64>| Vector4::new(m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]);
+        let s = flat(grad) - flat(&self.grad);
+        let ss = s.dot(&s);
+        let g2 = flat(grad).norm_squared();
+        if ss > 0.0 && ss >= min_step * min_step * g2 {
+            let mut y = flat(&r.stress) - flat(&self.stress);
+            let k_observed = s.dot(&y) / ss;
+            let k_material = s.dot(&(r.tangent * s)) / ss;
+            let k_min = floor * k_material;
+            if k_observed < k_min {
+                y += s * (k_min - k_observed);
+            }
+            let ds = self.tangent * s;
+            self.tangent += (y - ds) * s.transpose() / ss;
+            self.grad = *grad;
+            self.stress = r.stress;
+        }
+        self.tangent
+    }
 }
 
 fn norm(v: &[f64]) -> f64 {
@@ -360,6 +469,7 @@ impl Scratch {
             prescribed: vec![0.0; n],
             grads: vec![Matrix2::zeros(); ng],
             responses: vec![MaterialResponse::zeros(); ng],
+            secant: Vec::new(),
         })
     }
 
@@ -805,6 +915,15 @@ impl Solver {
         if let Some(c) = &self.state.converged_response {
             sc.responses.copy_from_slice(c);
         }
+        let secant = match settings.tangent {
+            Tangent::Material => None,
+            Tangent::Secant { floor, min_step } => Some((floor, min_step)),
+        };
+        if secant.is_some() {
+            sc.secant.clear();
+            sc.secant
+                .extend(sc.responses.iter().map(SecantPoint::committed));
+        }
         sc.assemble(mesh, load, s1, settings.load_stiffness);
         let mut rows = Vec::new();
         let mut prev: Vec<f64> = Vec::new();
@@ -847,6 +966,16 @@ impl Solver {
                     Attempt::Retry(r, _) => Attempt::Retry(r, rows),
                     fatal => fatal,
                 });
+            }
+            if let Some((floor, min_step)) = secant {
+                for ((m, r), g) in sc
+                    .secant
+                    .iter_mut()
+                    .zip(sc.responses.iter_mut())
+                    .zip(&sc.grads)
+                {
+                    r.tangent = m.update(g, r, floor, min_step);
+                }
             }
             sc.assemble(mesh, load, s1, settings.load_stiffness);
             let force_ratio = sc.force_ratio();

@@ -102,6 +102,10 @@ pub struct StepRow {
     /// `NewtonSettings::accept_unconverged`).
     #[serde(default)]
     pub unconverged: usize,
+    /// The largest force ratio ‖R‖/‖f‖ left by an accepted sub-step
+    /// ([`fem::StepReport::accepted_force_ratio`]).
+    #[serde(default)]
+    pub force_ratio: f64,
     /// Cell evaluations in the step.
     pub cell_evaluations: u64,
     /// DEM steps in the step, all cells.
@@ -255,6 +259,7 @@ impl BiaxialRun {
             newton_iterations: report.iterations,
             cuts: report.cuts,
             unconverged: report.unconverged,
+            force_ratio: report.accepted_force_ratio(),
             cell_evaluations: after.cell_evaluations - before.cell_evaluations,
             dem_steps: after.dem_steps - before.dem_steps,
         };

@@ -159,3 +159,31 @@ impl Lcg {
         ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
     }
 }
+
+/// Wraps a material and reports a fixed tangent `d` instead of its own: a
+/// stand-in for the DEM cells' affine tangent, an upper bound of the
+/// material's stiffness with which Newton converges only linearly.
+pub struct FixedTangent<M> {
+    pub inner: M,
+    pub d: Matrix4<f64>,
+}
+
+impl<M: BatchMaterial> BatchMaterial for FixedTangent<M> {
+    fn len(&self) -> usize {
+        self.inner.len()
+    }
+    fn evaluate(
+        &mut self,
+        grad_du: &[Matrix2<f64>],
+        out: &mut [MaterialResponse],
+    ) -> Result<(), MaterialError> {
+        self.inner.evaluate(grad_du, out)?;
+        for r in out.iter_mut() {
+            r.tangent = self.d;
+        }
+        Ok(())
+    }
+    fn commit(&mut self) {
+        self.inner.commit();
+    }
+}
