@@ -371,7 +371,7 @@ fn run_in_pool(case: Case, opts: &RunOptions) -> anyhow::Result<RunSummary> {
         );
         header.push_str(&case.to_toml());
         std::fs::write(out.join("case.toml"), header).context("writing case.toml")?;
-        let _ = writeln!(timings, "step,wall_seconds,dem_seconds_share");
+        let _ = writeln!(timings, "step,wall_seconds,cell_seconds,cell_share");
         log.line(&format!(
             "fe2dem {} run of case `{}` into {}",
             env!("CARGO_PKG_VERSION"),
@@ -428,6 +428,7 @@ fn run_in_pool(case: Case, opts: &RunOptions) -> anyhow::Result<RunSummary> {
             break;
         }
         let t = Instant::now();
+        let cell_before = run.material.evaluation_seconds();
         // A ticker shows the Newton iteration and the cells done inside the step.
         let counter = run.material.progress_counter();
         let n_cells = run.material.state().len().max(1) as u64;
@@ -506,7 +507,15 @@ fn run_in_pool(case: Case, opts: &RunOptions) -> anyhow::Result<RunSummary> {
         if step % case.output.checkpoint_every == 0 || last {
             write_checkpoint(&ck_path, &case, &run, &histories, &pvd)?;
         }
-        let _ = writeln!(timings, "{step},{wall:.3}");
+        // The whole step, outputs and checkpoint included, and the part of it
+        // spent in the cells (restore + DEM stepping + homogenisation).
+        let step_wall = t.elapsed().as_secs_f64();
+        let cell_s = run.material.evaluation_seconds() - cell_before;
+        let _ = writeln!(
+            timings,
+            "{step},{step_wall:.3},{cell_s:.3},{:.4}",
+            cell_s / step_wall.max(1e-12)
+        );
         let msg = format!(
             "eps1 {:.2}% q {:.2} MPa, {} Newton it, {} cells, debonded {}",
             100.0 * row.eps1,
@@ -532,9 +541,10 @@ fn run_in_pool(case: Case, opts: &RunOptions) -> anyhow::Result<RunSummary> {
     summary.wall_seconds = t_run.elapsed().as_secs_f64();
     summary.cell_seconds = run.material.evaluation_seconds() - cell_s0;
     log.line(&format!(
-        "done {} load steps in this call, {:.1} s wall; {} of {} steps complete",
+        "done {} load steps in this call, {:.1} s wall ({:.1} % in the cells); {} of {} steps complete",
         done_now,
-        t_run.elapsed().as_secs_f64(),
+        summary.wall_seconds,
+        100.0 * summary.cell_seconds / summary.wall_seconds.max(1e-12),
         run.steps_done(),
         total
     ));
