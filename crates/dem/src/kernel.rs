@@ -160,12 +160,6 @@ fn compute_body(b: &mut Block, m: usize, c: &Consts, pin: PairIn<'_>) {
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn compute_avx2(b: &mut Block, m: usize, c: &Consts, pin: PairIn<'_>) {
-    compute_body(b, m, c, pin)
-}
-
 fn compute_base(b: &mut Block, m: usize, c: &Consts, pin: PairIn<'_>) {
     compute_body(b, m, c, pin)
 }
@@ -197,15 +191,40 @@ pub(crate) struct PairsMut<'a> {
 }
 
 /// The whole force pass. `h` is H row-major, `acc` receives force (x, y)
-/// and torque per disk; returns the bonds broken (tension, shear).
+/// and torque per disk (lane 3 is scratch, never read); returns the bonds
+/// broken (tension, shear).
 pub(crate) fn force_pass(
     block: &mut Block,
     body: &[Body],
     acc: &mut [[f64; 4]],
-    pairs: PairsMut<'_>,
+    mut pairs: PairsMut<'_>,
     h: [f64; 4],
     c: &Consts,
     avx2: bool,
+) -> (u64, u64) {
+    let np = pairs.i.len();
+    #[cfg(target_arch = "x86_64")]
+    if avx2 {
+        // SAFETY: `avx2` is true only when the CPU reports AVX2 (has_avx2).
+        return unsafe { simd::force_pass(block, body, acc, &mut pairs, h, c) };
+    }
+    let _ = avx2;
+    portable_range(block, body, acc, &mut pairs, h, c, 0, np)
+}
+
+/// The portable force pass over pairs `lo..hi`, in blocks (gather, compute,
+/// scatter). Also serves the AVX2 pass for the pairs it leaves to the
+/// scalar law and for the tail.
+#[allow(clippy::too_many_arguments)]
+fn portable_range(
+    block: &mut Block,
+    body: &[Body],
+    acc: &mut [[f64; 4]],
+    pairs: &mut PairsMut<'_>,
+    h: [f64; 4],
+    c: &Consts,
+    lo: usize,
+    hi: usize,
 ) -> (u64, u64) {
     let [h00, h01, h10, h11] = h;
     let law = BondedLinear { tan_phi: c.tan_phi };
@@ -221,11 +240,11 @@ pub(crate) fn force_pass(
         fnv,
         fsv,
     } = pairs;
-    let np = pi.len();
+    let (pi, pj, pk, kn, kt, an, at) = (*pi, *pj, *pk, *kn, *kt, *an, *at);
     let (mut tension, mut shear) = (0u64, 0u64);
-    let mut base = 0;
-    while base < np {
-        let m = BLOCK.min(np - base);
+    let mut base = lo;
+    while base < hi {
+        let m = BLOCK.min(hi - base);
         // Gather.
         for q in 0..m {
             let p = base + q;
@@ -251,18 +270,7 @@ pub(crate) fn force_pass(
             at: &at[r.clone()],
             fs0: &fsv[r],
         };
-        #[cfg(target_arch = "x86_64")]
-        if avx2 {
-            // SAFETY: `avx2` is true only when the CPU reports AVX2 (has_avx2).
-            unsafe { compute_avx2(block, m, c, pin) }
-        } else {
-            compute_base(block, m, c, pin)
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        {
-            let _ = avx2;
-            compute_base(block, m, c, pin)
-        }
+        compute_base(block, m, c, pin);
         // Scatter (and the rare cases, by the scalar law).
         for q in 0..m {
             let p = base + q;
@@ -333,4 +341,256 @@ pub(crate) fn force_pass(
         base += m;
     }
     (tension, shear)
+}
+
+/// The AVX2 force pass: four pairs per iteration, gathered from the packed
+/// bodies by 4×4 transposes, computed in registers with the operations of
+/// [`compute_body`] in the same order, scattered with one vector add per
+/// disk. A group of four that holds a pair for the scalar law (a contact
+/// that forms, a bond that breaks, a contact that goes) is redone, in pair
+/// order, by [`portable_range`], as is the tail; so forces reach `acc` in
+/// pair order either way and the bits match the portable path.
+#[cfg(target_arch = "x86_64")]
+mod simd {
+    use super::{Body, Consts, PairsMut, portable_range};
+    use std::arch::x86_64::*;
+
+    /// `x.min(y)` as Rust defines it (the other operand if one is NaN), in
+    /// the form LLVM lowers it to on x86.
+    #[inline(always)]
+    unsafe fn min_num(x: __m256d, y: __m256d) -> __m256d {
+        // SAFETY: register-only AVX intrinsics; the caller enables AVX2.
+        unsafe {
+            let m = _mm256_min_pd(y, x);
+            _mm256_blendv_pd(m, y, _mm256_cmp_pd::<_CMP_UNORD_Q>(x, x))
+        }
+    }
+
+    /// `x.max(y)` as Rust defines it (see [`min_num`]).
+    #[inline(always)]
+    unsafe fn max_num(x: __m256d, y: __m256d) -> __m256d {
+        // SAFETY: as in `min_num`.
+        unsafe {
+            let m = _mm256_max_pd(y, x);
+            _mm256_blendv_pd(m, y, _mm256_cmp_pd::<_CMP_UNORD_Q>(x, x))
+        }
+    }
+
+    /// Rows (x, y, vx, vy) of four bodies → the four fields over the bodies.
+    #[inline(always)]
+    unsafe fn gather4(b: *const Body, ix: [usize; 4]) -> [__m256d; 6] {
+        // SAFETY: the caller guarantees every index is in bounds of the body
+        // array; `Body` is 64-byte aligned with (x, y, vx, vy) at offset 0
+        // and (w, r) at offset 32.
+        unsafe {
+            let row = |q: usize| _mm256_load_pd(b.add(ix[q]) as *const f64);
+            let wr = |q: usize| _mm_load_pd((b.add(ix[q]) as *const f64).add(4));
+            let (a0, a1, a2, a3) = (row(0), row(1), row(2), row(3));
+            let t0 = _mm256_unpacklo_pd(a0, a1);
+            let t1 = _mm256_unpackhi_pd(a0, a1);
+            let t2 = _mm256_unpacklo_pd(a2, a3);
+            let t3 = _mm256_unpackhi_pd(a2, a3);
+            let w02 = _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(wr(0)), wr(2));
+            let w13 = _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(wr(1)), wr(3));
+            [
+                _mm256_permute2f128_pd::<0x20>(t0, t2),
+                _mm256_permute2f128_pd::<0x20>(t1, t3),
+                _mm256_permute2f128_pd::<0x31>(t0, t2),
+                _mm256_permute2f128_pd::<0x31>(t1, t3),
+                _mm256_unpacklo_pd(w02, w13),
+                _mm256_unpackhi_pd(w02, w13),
+            ]
+        }
+    }
+
+    /// See the module doc. Same contract as [`super::force_pass`].
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn force_pass(
+        block: &mut super::Block,
+        body: &[Body],
+        acc: &mut [[f64; 4]],
+        pairs: &mut PairsMut<'_>,
+        h: [f64; 4],
+        c: &Consts,
+    ) -> (u64, u64) {
+        let np = pairs.i.len();
+        let n = body.len();
+        assert!(acc.len() >= n);
+        assert!(
+            pairs.j.len() == np
+                && pairs.k.len() == np
+                && pairs.kn.len() == np
+                && pairs.kt.len() == np
+                && pairs.an.len() == np
+                && pairs.at.len() == np
+                && pairs.state.len() == np
+                && pairs.fnv.len() == np
+                && pairs.fsv.len() == np
+        );
+        assert!(
+            pairs.i.iter().chain(pairs.j).all(|&x| (x as usize) < n),
+            "pair indices within the bodies"
+        );
+        let set = |v: f64| _mm256_set1_pd(v);
+        let (h00, h01, h10, h11) = (set(h[0]), set(h[1]), set(h[2]), set(h[3]));
+        let (l00, l01, l10, l11) = (set(c.l[0]), set(c.l[1]), set(c.l[2]), set(c.l[3]));
+        let (spin, dt, tan_phi) = (set(c.spin), set(c.dt), set(c.tan_phi));
+        let (half, one, zero) = (set(0.5), set(1.0), _mm256_setzero_pd());
+        let sign = set(-0.0);
+        let kperm = _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7);
+        let open_code = _mm256_setzero_si256();
+        let bonded_code = _mm256_set1_epi64x(crate::contacts::PairState::Bonded as i64);
+        let bp = body.as_ptr();
+        let ap = acc.as_mut_ptr() as *mut f64;
+        let (mut tension, mut shear) = (0u64, 0u64);
+        let groups = np / 4 * 4;
+        let mut p = 0;
+        while p < groups {
+            // SAFETY: p + 3 < np, every array has np entries (asserted), and
+            // every pair index is < n ≤ acc.len() (asserted above).
+            let rare = unsafe {
+                let ii = [0, 1, 2, 3].map(|q| *pairs.i.get_unchecked(p + q) as usize);
+                let jj = [0, 1, 2, 3].map(|q| *pairs.j.get_unchecked(p + q) as usize);
+                let [xi, yi, vxi, vyi, wi, ri] = gather4(bp, ii);
+                let [xj, yj, vxj, vyj, wj, rj] = gather4(bp, jj);
+                let kv = _mm256_permutevar8x32_epi32(
+                    _mm256_loadu_si256(pairs.k.as_ptr().add(p) as *const __m256i),
+                    kperm,
+                );
+                let kx = _mm256_cvtepi32_pd(_mm256_castsi256_si128(kv));
+                let ky = _mm256_cvtepi32_pd(_mm256_extracti128_si256::<1>(kv));
+                let ld = |a: &[f64]| _mm256_loadu_pd(a.as_ptr().add(p));
+                let (kn, kt, an, at) = (ld(pairs.kn), ld(pairs.kt), ld(pairs.an), ld(pairs.at));
+                let fs0 = ld(pairs.fsv);
+                let fn0 = ld(pairs.fnv);
+                let st = _mm256_cvtepu8_epi64(_mm_cvtsi32_si128(
+                    (pairs.state.as_ptr().add(p) as *const i32).read_unaligned(),
+                ));
+
+                let lx = _mm256_sub_pd(
+                    _mm256_add_pd(
+                        _mm256_add_pd(xj, _mm256_mul_pd(h00, kx)),
+                        _mm256_mul_pd(h01, ky),
+                    ),
+                    xi,
+                );
+                let ly = _mm256_sub_pd(
+                    _mm256_add_pd(
+                        _mm256_add_pd(yj, _mm256_mul_pd(h10, kx)),
+                        _mm256_mul_pd(h11, ky),
+                    ),
+                    yi,
+                );
+                let dvx = _mm256_sub_pd(vxj, vxi);
+                let dvy = _mm256_sub_pd(vyj, vyi);
+                let wi = _mm256_add_pd(wi, spin);
+                let wj = _mm256_add_pd(wj, spin);
+
+                let d2 = _mm256_add_pd(_mm256_mul_pd(lx, lx), _mm256_mul_pd(ly, ly));
+                let rs = _mm256_add_pd(ri, rj);
+                let d = _mm256_sqrt_pd(d2);
+                let inv = _mm256_div_pd(one, d);
+                let nx = _mm256_mul_pd(lx, inv);
+                let ny = _mm256_mul_pd(ly, inv);
+                let delta = _mm256_sub_pd(rs, d);
+                let hd = _mm256_mul_pd(half, delta);
+                let ai = _mm256_sub_pd(ri, hd);
+                let aj = _mm256_sub_pd(rj, hd);
+                let vx = _mm256_add_pd(
+                    _mm256_add_pd(_mm256_mul_pd(l00, lx), _mm256_mul_pd(l01, ly)),
+                    dvx,
+                );
+                let vy = _mm256_add_pd(
+                    _mm256_add_pd(_mm256_mul_pd(l10, lx), _mm256_mul_pd(l11, ly)),
+                    dvy,
+                );
+                let vt = _mm256_sub_pd(
+                    _mm256_sub_pd(
+                        _mm256_add_pd(
+                            _mm256_mul_pd(_mm256_xor_pd(ny, sign), vx),
+                            _mm256_mul_pd(nx, vy),
+                        ),
+                        _mm256_mul_pd(aj, wj),
+                    ),
+                    _mm256_mul_pd(ai, wi),
+                );
+                let dut = _mm256_mul_pd(vt, dt);
+                let f_n = _mm256_mul_pd(kn, delta);
+                let trial = _mm256_sub_pd(fs0, _mm256_mul_pd(kt, dut));
+                let fmax = _mm256_mul_pd(f_n, tan_phi);
+                let fric = max_num(min_num(trial, fmax), _mm256_xor_pd(fmax, sign));
+                let limit = max_num(_mm256_add_pd(at, _mm256_mul_pd(f_n, tan_phi)), zero);
+
+                let open = _mm256_castsi256_pd(_mm256_cmpeq_epi64(st, open_code));
+                let bonded = _mm256_castsi256_pd(_mm256_cmpeq_epi64(st, bonded_code));
+                let fric_st = _mm256_andnot_pd(
+                    _mm256_or_pd(open, bonded),
+                    _mm256_castsi256_pd(_mm256_set1_epi64x(-1)),
+                );
+                let apart = _mm256_cmp_pd::<_CMP_GE_OQ>(d2, _mm256_mul_pd(rs, rs));
+                let bond_ok = _mm256_and_pd(
+                    _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_xor_pd(f_n, sign), an),
+                    _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_andnot_pd(sign, trial), limit),
+                );
+                let gone = _mm256_cmp_pd::<_CMP_LE_OQ>(delta, zero);
+                let rare = _mm256_or_pd(
+                    _mm256_or_pd(
+                        _mm256_andnot_pd(apart, open),
+                        _mm256_andnot_pd(bond_ok, bonded),
+                    ),
+                    _mm256_and_pd(fric_st, gone),
+                );
+                let rare = _mm256_movemask_pd(rare);
+                if rare == 0 {
+                    let force = _mm256_or_pd(
+                        _mm256_and_pd(bonded, bond_ok),
+                        _mm256_andnot_pd(gone, fric_st),
+                    );
+                    let f_s = _mm256_blendv_pd(fric, trial, bonded);
+                    _mm256_storeu_pd(
+                        pairs.fsv.as_mut_ptr().add(p),
+                        _mm256_blendv_pd(fs0, f_s, force),
+                    );
+                    _mm256_storeu_pd(
+                        pairs.fnv.as_mut_ptr().add(p),
+                        _mm256_blendv_pd(fn0, f_n, force),
+                    );
+                    // Force on j: F_n n + F_s t with t = (−n_y, n_x).
+                    let fx = _mm256_sub_pd(_mm256_mul_pd(f_n, nx), _mm256_mul_pd(f_s, ny));
+                    let fy = _mm256_add_pd(_mm256_mul_pd(f_n, ny), _mm256_mul_pd(f_s, nx));
+                    let ti = _mm256_mul_pd(ai, f_s);
+                    let tjn = _mm256_xor_pd(_mm256_mul_pd(aj, f_s), sign);
+                    let (fx, fy) = (_mm256_and_pd(fx, force), _mm256_and_pd(fy, force));
+                    let (ti, tjn) = (_mm256_and_pd(ti, force), _mm256_and_pd(tjn, force));
+                    // Per pair (fx, fy, ti, −tj): i loses (fx, fy, ti), j gains (fx, fy, −tj).
+                    let u0 = _mm256_unpacklo_pd(fx, fy);
+                    let u1 = _mm256_unpackhi_pd(fx, fy);
+                    let u2 = _mm256_unpacklo_pd(ti, tjn);
+                    let u3 = _mm256_unpackhi_pd(ti, tjn);
+                    let rows = [
+                        _mm256_permute2f128_pd::<0x20>(u0, u2),
+                        _mm256_permute2f128_pd::<0x20>(u1, u3),
+                        _mm256_permute2f128_pd::<0x31>(u0, u2),
+                        _mm256_permute2f128_pd::<0x31>(u1, u3),
+                    ];
+                    for q in 0..4 {
+                        let ci = ap.add(4 * ii[q]);
+                        _mm256_storeu_pd(ci, _mm256_sub_pd(_mm256_loadu_pd(ci), rows[q]));
+                        let cj = ap.add(4 * jj[q]);
+                        let g = _mm256_permute4x64_pd::<0b11_11_01_00>(rows[q]);
+                        _mm256_storeu_pd(cj, _mm256_add_pd(_mm256_loadu_pd(cj), g));
+                    }
+                }
+                rare
+            };
+            if rare != 0 {
+                let (t, s) = portable_range(block, body, acc, pairs, h, c, p, p + 4);
+                tension += t;
+                shear += s;
+            }
+            p += 4;
+        }
+        let (t, s) = portable_range(block, body, acc, pairs, h, c, groups, np);
+        (tension + t, shear + s)
+    }
 }
