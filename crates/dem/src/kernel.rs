@@ -343,6 +343,35 @@ fn portable_range(
     (tension, shear)
 }
 
+/// Constants of the integration of the disks.
+pub(crate) struct Motion {
+    pub dt: f64,
+    /// Local damping α.
+    pub alpha: f64,
+    /// L row-major.
+    pub l: [f64; 4],
+    /// Affine spin.
+    pub spin: f64,
+}
+
+/// The integration of `Stepper::integrate` (same operations, same bits)
+/// with AVX2, one disk per iteration. With `reference` = (F row-major, the
+/// positions at the last build) it also returns max |x − F x_ref|² over the
+/// new positions (the disk part of the Verlet skin test); 0 otherwise.
+/// Only to be called when [`has_avx2`] is true.
+#[cfg(target_arch = "x86_64")]
+pub(crate) fn integrate_avx2(
+    body: &mut [Body],
+    acc: &[[f64; 4]],
+    rot: &mut [f64],
+    m: &Motion,
+    reference: Option<([f64; 4], &[[f64; 2]])>,
+) -> f64 {
+    assert!(has_avx2());
+    // SAFETY: the CPU has AVX2 (asserted).
+    unsafe { simd::integrate(body, acc, rot, m, reference) }
+}
+
 /// The AVX2 force pass: four pairs per iteration, gathered from the packed
 /// bodies by 4×4 transposes, computed in registers with the operations of
 /// [`compute_body`] in the same order, scattered with one vector add per
@@ -352,7 +381,7 @@ fn portable_range(
 /// pair order either way and the bits match the portable path.
 #[cfg(target_arch = "x86_64")]
 mod simd {
-    use super::{Body, Consts, PairsMut, portable_range};
+    use super::{Body, Consts, Motion, PairsMut, portable_range};
     use std::arch::x86_64::*;
 
     /// `x.min(y)` as Rust defines it (the other operand if one is NaN), in
@@ -427,8 +456,10 @@ mod simd {
                 && pairs.fnv.len() == np
                 && pairs.fsv.len() == np
         );
+        // (A max, not `all`, so that the check vectorises.)
+        let top = pairs.i.iter().chain(pairs.j).fold(0u32, |a, &x| a.max(x));
         assert!(
-            pairs.i.iter().chain(pairs.j).all(|&x| (x as usize) < n),
+            np == 0 || (top as usize) < n,
             "pair indices within the bodies"
         );
         let set = |v: f64| _mm256_set1_pd(v);
@@ -592,5 +623,118 @@ mod simd {
         }
         let (t, s) = portable_range(block, body, acc, pairs, h, c, groups, np);
         (tension + t, shear + s)
+    }
+
+    /// One disk of [`integrate`]: returns the new (x, y).
+    #[inline(always)]
+    unsafe fn move_disk(b: *mut f64, f: *const f64, rot: *mut f64, k: &MotionConsts) -> __m128d {
+        // SAFETY: `b` points at an aligned `Body`, `f` at its force row and
+        // `rot` at its rotation (the caller checks the bounds).
+        unsafe {
+            let p = _mm256_load_pd(b);
+            let q = _mm256_load_pd(b.add(4));
+            // (1/m, 1/m, 1/I, ·), lane 3 masked off below.
+            let im = _mm256_permute4x64_pd::<0b11_11_10_10>(q);
+            let a = _mm256_and_pd(_mm256_mul_pd(_mm256_loadu_pd(f), im), k.keep3);
+            // (vx, vy, w, r): r gains 0·dt and stays.
+            let v = _mm256_permute2f128_pd::<0x21>(p, q);
+            let s = _mm256_mul_pd(a, _mm256_add_pd(v, _mm256_mul_pd(k.hdt, a)));
+            let neg = _mm256_cmp_pd::<_CMP_LT_OQ>(s, k.zero);
+            let pos = _mm256_cmp_pd::<_CMP_GT_OQ>(s, k.zero);
+            let fac = _mm256_blendv_pd(_mm256_blendv_pd(k.one, k.f_neg, neg), k.f_pos, pos);
+            let a = _mm256_mul_pd(a, fac);
+            let v = _mm256_add_pd(v, _mm256_mul_pd(a, k.dt));
+            let xy = _mm256_castpd256_pd128(p);
+            let vxy = _mm256_castpd256_pd128(v);
+            let lx = _mm_add_pd(
+                _mm_mul_pd(k.lc0, _mm_movedup_pd(xy)),
+                _mm_mul_pd(k.lc1, _mm_unpackhi_pd(xy, xy)),
+            );
+            let xy = _mm_add_pd(xy, _mm_mul_pd(_mm_add_pd(lx, vxy), k.dt2));
+            _mm256_store_pd(
+                b,
+                _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(xy), vxy),
+            );
+            _mm256_store_pd(b.add(4), _mm256_permute2f128_pd::<0x31>(v, q));
+            let w = _mm_cvtsd_f64(_mm256_extractf128_pd::<1>(v));
+            *rot += (w + k.spin) * k.dts;
+            xy
+        }
+    }
+
+    struct MotionConsts {
+        dt: __m256d,
+        hdt: __m256d,
+        f_pos: __m256d,
+        f_neg: __m256d,
+        one: __m256d,
+        zero: __m256d,
+        keep3: __m256d,
+        lc0: __m128d,
+        lc1: __m128d,
+        dt2: __m128d,
+        spin: f64,
+        dts: f64,
+    }
+
+    /// See [`super::integrate_avx2`].
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn integrate(
+        body: &mut [Body],
+        acc: &[[f64; 4]],
+        rot: &mut [f64],
+        m: &Motion,
+        reference: Option<([f64; 4], &[[f64; 2]])>,
+    ) -> f64 {
+        let n = body.len();
+        assert!(acc.len() >= n && rot.len() >= n);
+        let dt = m.dt;
+        let k = MotionConsts {
+            dt: _mm256_set1_pd(dt),
+            hdt: _mm256_set1_pd(0.5 * dt),
+            f_pos: _mm256_set1_pd(1.0 - m.alpha),
+            f_neg: _mm256_set1_pd(1.0 + m.alpha),
+            one: _mm256_set1_pd(1.0),
+            zero: _mm256_setzero_pd(),
+            keep3: _mm256_castsi256_pd(_mm256_setr_epi64x(-1, -1, -1, 0)),
+            lc0: _mm_setr_pd(m.l[0], m.l[2]),
+            lc1: _mm_setr_pd(m.l[1], m.l[3]),
+            dt2: _mm_set1_pd(dt),
+            spin: m.spin,
+            dts: dt,
+        };
+        let bp = body.as_mut_ptr() as *mut f64;
+        let (fp, rp) = (acc.as_ptr() as *const f64, rot.as_mut_ptr());
+        match reference {
+            None => {
+                for i in 0..n {
+                    // SAFETY: i < n ≤ acc.len(), rot.len() (asserted).
+                    unsafe { move_disk(bp.add(8 * i), fp.add(4 * i), rp.add(i), &k) };
+                }
+                0.0
+            }
+            Some((f, x0)) => {
+                assert!(x0.len() >= n);
+                let (fc0, fc1) = (_mm_setr_pd(f[0], f[2]), _mm_setr_pd(f[1], f[3]));
+                let mut max2 = _mm_setzero_pd();
+                for i in 0..n {
+                    // SAFETY: i < n ≤ acc.len(), rot.len(), x0.len() (asserted).
+                    unsafe {
+                        let xy = move_disk(bp.add(8 * i), fp.add(4 * i), rp.add(i), &k);
+                        let r = _mm_loadu_pd(x0.as_ptr().add(i) as *const f64);
+                        let fx = _mm_add_pd(
+                            _mm_mul_pd(fc0, _mm_movedup_pd(r)),
+                            _mm_mul_pd(fc1, _mm_unpackhi_pd(r, r)),
+                        );
+                        let d = _mm_sub_pd(xy, fx);
+                        let sq = _mm_mul_pd(d, d);
+                        let s = _mm_add_sd(sq, _mm_unpackhi_pd(sq, sq));
+                        // f64::max(max2, s): max2 if s is NaN.
+                        max2 = _mm_max_sd(s, max2);
+                    }
+                }
+                _mm_cvtsd_f64(max2)
+            }
+        }
     }
 }

@@ -24,6 +24,15 @@ pub struct Verlet {
     pub builds: u64,
 }
 
+/// The disk test of the skin criterion (see [`Verlet::skin_test`]).
+#[derive(Debug, Clone, Copy)]
+pub struct SkinTest {
+    /// F = H H_ref⁻¹, row-major.
+    pub f: [f64; 4],
+    /// Squared limit on the non-affine displacement of any disk (m²).
+    pub lim2: f64,
+}
+
 /// Pair stiffness parameters needed when a pair enters the list.
 #[derive(Debug, Clone, Copy)]
 pub struct StiffnessParams {
@@ -61,18 +70,10 @@ impl Verlet {
         cell: &PeriodicCell,
         pos: impl Iterator<Item = [f64; 2]>,
     ) -> bool {
-        if self.pos_ref.is_empty() {
+        let Some(t) = self.skin_test(cell) else {
             return true;
-        }
-        let f = cell.h * self.h_ref_inv;
-        let g = f - Matrix2::identity();
-        let affine = g.norm() * self.max_cut;
-        let budget = self.skin - affine;
-        if budget <= 0.0 {
-            return true;
-        }
-        let lim2 = (0.5 * budget) * (0.5 * budget);
-        let (f00, f01, f10, f11) = (f[(0, 0)], f[(0, 1)], f[(1, 0)], f[(1, 1)]);
+        };
+        let [f00, f01, f10, f11] = t.f;
         let mut max2 = 0.0f64;
         let mut count = 0usize;
         for (x, x0) in pos.zip(&self.pos_ref) {
@@ -81,7 +82,27 @@ impl Verlet {
             max2 = max2.max(dx * dx + dy * dy);
             count += 1;
         }
-        count != self.pos_ref.len() || max2 >= lim2
+        count != self.pos_ref.len() || max2 >= t.lim2
+    }
+
+    /// The per-disk part of [`Verlet::needs_rebuild`] for the cell `cell`:
+    /// the list must be rebuilt when some disk has max|x − F x_ref|² ≥ `lim2`
+    /// (F = H H_ref⁻¹). `None` when it must be rebuilt whatever the disks do.
+    pub fn skin_test(&self, cell: &PeriodicCell) -> Option<SkinTest> {
+        if self.pos_ref.is_empty() {
+            return None;
+        }
+        let f = cell.h * self.h_ref_inv;
+        let g = f - Matrix2::identity();
+        let affine = g.norm() * self.max_cut;
+        let budget = self.skin - affine;
+        if budget <= 0.0 {
+            return None;
+        }
+        Some(SkinTest {
+            f: [f[(0, 0)], f[(0, 1)], f[(1, 0)], f[(1, 1)]],
+            lim2: (0.5 * budget) * (0.5 * budget),
+        })
     }
 
     /// Wrap disks into the cell, rebuild the candidate list and carry the

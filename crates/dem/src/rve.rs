@@ -421,12 +421,15 @@ impl Stepper {
             return;
         }
         self.pack(rve);
+        // The skin test of the next step, when the integration made it.
+        let mut next_rebuild = None;
         for _ in 0..n {
             let t0 = self.timing.then(Instant::now);
-            if rve
-                .verlet
-                .needs_rebuild_with(&rve.cell, self.body.iter().map(|b| [b.x, b.y]))
-            {
+            let rebuild = next_rebuild.take().unwrap_or_else(|| {
+                rve.verlet
+                    .needs_rebuild_with(&rve.cell, self.body.iter().map(|b| [b.x, b.y]))
+            });
+            if rebuild {
                 self.unpack(rve);
                 let stiff = rve.stiffness();
                 rve.verlet
@@ -436,7 +439,7 @@ impl Stepper {
             let t1 = self.timing.then(Instant::now);
             self.force_pass(rve);
             let t2 = self.timing.then(Instant::now);
-            self.integrate(rve);
+            next_rebuild = self.integrate(rve);
             rve.steps += 1;
             if let (Some(t0), Some(t1), Some(t2)) = (t0, t1, t2) {
                 let t3 = Instant::now();
@@ -536,12 +539,45 @@ impl Stepper {
     /// Central-difference integration with Cundall's local non-viscous
     /// damping on the fluctuating motion, per component:
     /// a ← a (1 − α sign(a (v + a dt/2))) (YADE's form), then the cell.
-    fn integrate(&mut self, rve: &mut Rve) {
+    /// The AVX2 path also makes the disk part of the next step's Verlet
+    /// skin test on the new positions and returns its verdict (`None`:
+    /// the caller tests).
+    fn integrate(&mut self, rve: &mut Rve) -> Option<bool> {
         let dt = rve.dt;
         let alpha = rve.dem.damping;
         let lg = rve.cell.vel_grad;
         let spin = rve.cell.spin();
         let (l00, l01, l10, l11) = (lg[(0, 0)], lg[(0, 1)], lg[(1, 0)], lg[(1, 1)]);
+        let n = self.body.len();
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 {
+            // The cell first (the disks' update reads L, not H), so that the
+            // skin test sees the cell of the next step.
+            rve.cell.advance(dt);
+            let test = rve.verlet.skin_test(&rve.cell);
+            let reference = match test {
+                Some(t) if rve.verlet.pos_ref.len() == n => Some((t.f, &rve.verlet.pos_ref[..])),
+                _ => None,
+            };
+            let motion = kernel::Motion {
+                dt,
+                alpha,
+                l: [l00, l01, l10, l11],
+                spin,
+            };
+            let checked = reference.is_some();
+            let max2 = kernel::integrate_avx2(
+                &mut self.body,
+                &self.acc,
+                &mut rve.parts.rot,
+                &motion,
+                reference,
+            );
+            return Some(match test {
+                Some(t) if checked => max2 >= t.lim2,
+                _ => true,
+            });
+        }
         // 1 − α sign(s) for s > 0, s < 0 (bitwise what the formula gives).
         let (f_pos, f_neg) = (1.0 - alpha, 1.0 + alpha);
         let damp = |a: f64, v: f64| -> f64 {
@@ -555,7 +591,6 @@ impl Stepper {
             };
             a * f
         };
-        let n = self.body.len();
         let rot = &mut rve.parts.rot[..n];
         let acc = &self.acc[..n];
         for (i, b) in self.body.iter_mut().enumerate() {
@@ -571,6 +606,7 @@ impl Stepper {
             rot[i] += (b.w + spin) * dt;
         }
         rve.cell.advance(dt);
+        None
     }
 
     /// Resultant force on every disk from the contact forces stored now
