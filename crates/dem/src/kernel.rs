@@ -57,6 +57,10 @@ pub(crate) struct Block {
     fnv: [f64; BLOCK],
     fsv: [f64; BLOCK],
     code: [u8; BLOCK],
+    /// AVX2 pass: per pair (F_x, F_y, torque on i, −torque on j).
+    rows: [[f64; 4]; BLOCK],
+    /// AVX2 pass: per group of four, whether the scalar law must redo it.
+    rare: [bool; BLOCK / 4],
 }
 
 impl Default for Block {
@@ -78,6 +82,8 @@ impl Default for Block {
             fnv: [0.0; BLOCK],
             fsv: [0.0; BLOCK],
             code: [0; BLOCK],
+            rows: [[0.0; 4]; BLOCK],
+            rare: [false; BLOCK / 4],
         }
     }
 }
@@ -475,151 +481,204 @@ mod simd {
         let ap = acc.as_mut_ptr() as *mut f64;
         let (mut tension, mut shear) = (0u64, 0u64);
         let groups = np / 4 * 4;
-        let mut p = 0;
-        while p < groups {
-            // SAFETY: p + 3 < np, every array has np entries (asserted), and
-            // every pair index is < n ≤ acc.len() (asserted above).
-            let rare = unsafe {
-                let ii = [0, 1, 2, 3].map(|q| *pairs.i.get_unchecked(p + q) as usize);
-                let jj = [0, 1, 2, 3].map(|q| *pairs.j.get_unchecked(p + q) as usize);
-                let [xi, yi, vxi, vyi, wi, ri] = gather4(bp, ii);
-                let [xj, yj, vxj, vyj, wj, rj] = gather4(bp, jj);
-                let kv = _mm256_permutevar8x32_epi32(
-                    _mm256_loadu_si256(pairs.k.as_ptr().add(p) as *const __m256i),
-                    kperm,
-                );
-                let kx = _mm256_cvtepi32_pd(_mm256_castsi256_si128(kv));
-                let ky = _mm256_cvtepi32_pd(_mm256_extracti128_si256::<1>(kv));
-                let ld = |a: &[f64]| _mm256_loadu_pd(a.as_ptr().add(p));
-                let (kn, kt, an, at) = (ld(pairs.kn), ld(pairs.kt), ld(pairs.an), ld(pairs.at));
-                let fs0 = ld(pairs.fsv);
-                let fn0 = ld(pairs.fnv);
-                let st = _mm256_cvtepu8_epi64(_mm_cvtsi32_si128(
-                    (pairs.state.as_ptr().add(p) as *const i32).read_unaligned(),
-                ));
-
-                let lx = _mm256_sub_pd(
-                    _mm256_add_pd(
-                        _mm256_add_pd(xj, _mm256_mul_pd(h00, kx)),
-                        _mm256_mul_pd(h01, ky),
-                    ),
-                    xi,
-                );
-                let ly = _mm256_sub_pd(
-                    _mm256_add_pd(
-                        _mm256_add_pd(yj, _mm256_mul_pd(h10, kx)),
-                        _mm256_mul_pd(h11, ky),
-                    ),
-                    yi,
-                );
-                let dvx = _mm256_sub_pd(vxj, vxi);
-                let dvy = _mm256_sub_pd(vyj, vyi);
-                let wi = _mm256_add_pd(wi, spin);
-                let wj = _mm256_add_pd(wj, spin);
-
-                let d2 = _mm256_add_pd(_mm256_mul_pd(lx, lx), _mm256_mul_pd(ly, ly));
-                let rs = _mm256_add_pd(ri, rj);
-                let d = _mm256_sqrt_pd(d2);
-                let inv = _mm256_div_pd(one, d);
-                let nx = _mm256_mul_pd(lx, inv);
-                let ny = _mm256_mul_pd(ly, inv);
-                let delta = _mm256_sub_pd(rs, d);
-                let hd = _mm256_mul_pd(half, delta);
-                let ai = _mm256_sub_pd(ri, hd);
-                let aj = _mm256_sub_pd(rj, hd);
-                let vx = _mm256_add_pd(
-                    _mm256_add_pd(_mm256_mul_pd(l00, lx), _mm256_mul_pd(l01, ly)),
-                    dvx,
-                );
-                let vy = _mm256_add_pd(
-                    _mm256_add_pd(_mm256_mul_pd(l10, lx), _mm256_mul_pd(l11, ly)),
-                    dvy,
-                );
-                let vt = _mm256_sub_pd(
-                    _mm256_sub_pd(
+        let mut base = 0;
+        while base < groups {
+            let end = groups.min(base + super::BLOCK);
+            // Three short loops rather than one long one: each iteration's
+            // dependency chain stays short, so that more iterations are in
+            // flight (it matters most when a sibling hyperthread halves the
+            // reorder buffer).
+            // Phase 1: gather the block's branch vectors and velocities.
+            let mut p = base;
+            while p < end {
+                // SAFETY: p + 3 < np, every array has np entries (asserted),
+                // every pair index is < n (asserted), o + 3 < BLOCK.
+                unsafe {
+                    let ii = [0, 1, 2, 3].map(|q| *pairs.i.get_unchecked(p + q) as usize);
+                    let jj = [0, 1, 2, 3].map(|q| *pairs.j.get_unchecked(p + q) as usize);
+                    let [xi, yi, vxi, vyi, wi, ri] = gather4(bp, ii);
+                    let [xj, yj, vxj, vyj, wj, rj] = gather4(bp, jj);
+                    let kv = _mm256_permutevar8x32_epi32(
+                        _mm256_loadu_si256(pairs.k.as_ptr().add(p) as *const __m256i),
+                        kperm,
+                    );
+                    let kx = _mm256_cvtepi32_pd(_mm256_castsi256_si128(kv));
+                    let ky = _mm256_cvtepi32_pd(_mm256_extracti128_si256::<1>(kv));
+                    let lx = _mm256_sub_pd(
                         _mm256_add_pd(
-                            _mm256_mul_pd(_mm256_xor_pd(ny, sign), vx),
-                            _mm256_mul_pd(nx, vy),
+                            _mm256_add_pd(xj, _mm256_mul_pd(h00, kx)),
+                            _mm256_mul_pd(h01, ky),
                         ),
-                        _mm256_mul_pd(aj, wj),
-                    ),
-                    _mm256_mul_pd(ai, wi),
-                );
-                let dut = _mm256_mul_pd(vt, dt);
-                let f_n = _mm256_mul_pd(kn, delta);
-                let trial = _mm256_sub_pd(fs0, _mm256_mul_pd(kt, dut));
-                let fmax = _mm256_mul_pd(f_n, tan_phi);
-                let fric = max_num(min_num(trial, fmax), _mm256_xor_pd(fmax, sign));
-                let limit = max_num(_mm256_add_pd(at, _mm256_mul_pd(f_n, tan_phi)), zero);
+                        xi,
+                    );
+                    let ly = _mm256_sub_pd(
+                        _mm256_add_pd(
+                            _mm256_add_pd(yj, _mm256_mul_pd(h10, kx)),
+                            _mm256_mul_pd(h11, ky),
+                        ),
+                        yi,
+                    );
+                    let dvx = _mm256_sub_pd(vxj, vxi);
+                    let dvy = _mm256_sub_pd(vyj, vyi);
+                    let wi = _mm256_add_pd(wi, spin);
+                    let wj = _mm256_add_pd(wj, spin);
 
-                let open = _mm256_castsi256_pd(_mm256_cmpeq_epi64(st, open_code));
-                let bonded = _mm256_castsi256_pd(_mm256_cmpeq_epi64(st, bonded_code));
-                let fric_st = _mm256_andnot_pd(
-                    _mm256_or_pd(open, bonded),
-                    _mm256_castsi256_pd(_mm256_set1_epi64x(-1)),
-                );
-                let apart = _mm256_cmp_pd::<_CMP_GE_OQ>(d2, _mm256_mul_pd(rs, rs));
-                let bond_ok = _mm256_and_pd(
-                    _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_xor_pd(f_n, sign), an),
-                    _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_andnot_pd(sign, trial), limit),
-                );
-                let gone = _mm256_cmp_pd::<_CMP_LE_OQ>(delta, zero);
-                let rare = _mm256_or_pd(
-                    _mm256_or_pd(
-                        _mm256_andnot_pd(apart, open),
-                        _mm256_andnot_pd(bond_ok, bonded),
-                    ),
-                    _mm256_and_pd(fric_st, gone),
-                );
-                let rare = _mm256_movemask_pd(rare);
-                if rare == 0 {
-                    let force = _mm256_or_pd(
-                        _mm256_and_pd(bonded, bond_ok),
-                        _mm256_andnot_pd(gone, fric_st),
+                    let o = p - base;
+                    let st =
+                        |a: &mut [f64; super::BLOCK], v| _mm256_storeu_pd(a.as_mut_ptr().add(o), v);
+                    st(&mut block.lx, lx);
+                    st(&mut block.ly, ly);
+                    st(&mut block.dvx, dvx);
+                    st(&mut block.dvy, dvy);
+                    st(&mut block.wi, wi);
+                    st(&mut block.wj, wj);
+                    st(&mut block.ri, ri);
+                    st(&mut block.rj, rj);
+                }
+                p += 4;
+            }
+            // Phase 2: the law, into per-pair force rows.
+            let mut p = base;
+            while p < end {
+                let o = p - base;
+                // SAFETY: as in phase 1.
+                let rare = unsafe {
+                    let lb = |a: &[f64; super::BLOCK]| _mm256_loadu_pd(a.as_ptr().add(o));
+                    let (lx, ly, dvx, dvy) =
+                        (lb(&block.lx), lb(&block.ly), lb(&block.dvx), lb(&block.dvy));
+                    let (wi, wj, ri, rj) =
+                        (lb(&block.wi), lb(&block.wj), lb(&block.ri), lb(&block.rj));
+                    let ld = |a: &[f64]| _mm256_loadu_pd(a.as_ptr().add(p));
+                    let (kn, kt, an, at) = (ld(pairs.kn), ld(pairs.kt), ld(pairs.an), ld(pairs.at));
+                    let fs0 = ld(pairs.fsv);
+                    let fn0 = ld(pairs.fnv);
+                    let st = _mm256_cvtepu8_epi64(_mm_cvtsi32_si128(
+                        (pairs.state.as_ptr().add(p) as *const i32).read_unaligned(),
+                    ));
+
+                    let d2 = _mm256_add_pd(_mm256_mul_pd(lx, lx), _mm256_mul_pd(ly, ly));
+                    let rs = _mm256_add_pd(ri, rj);
+                    let d = _mm256_sqrt_pd(d2);
+                    let inv = _mm256_div_pd(one, d);
+                    let nx = _mm256_mul_pd(lx, inv);
+                    let ny = _mm256_mul_pd(ly, inv);
+                    let delta = _mm256_sub_pd(rs, d);
+                    let hd = _mm256_mul_pd(half, delta);
+                    let ai = _mm256_sub_pd(ri, hd);
+                    let aj = _mm256_sub_pd(rj, hd);
+                    let vx = _mm256_add_pd(
+                        _mm256_add_pd(_mm256_mul_pd(l00, lx), _mm256_mul_pd(l01, ly)),
+                        dvx,
                     );
-                    let f_s = _mm256_blendv_pd(fric, trial, bonded);
-                    _mm256_storeu_pd(
-                        pairs.fsv.as_mut_ptr().add(p),
-                        _mm256_blendv_pd(fs0, f_s, force),
+                    let vy = _mm256_add_pd(
+                        _mm256_add_pd(_mm256_mul_pd(l10, lx), _mm256_mul_pd(l11, ly)),
+                        dvy,
                     );
-                    _mm256_storeu_pd(
-                        pairs.fnv.as_mut_ptr().add(p),
-                        _mm256_blendv_pd(fn0, f_n, force),
+                    let vt = _mm256_sub_pd(
+                        _mm256_sub_pd(
+                            _mm256_add_pd(
+                                _mm256_mul_pd(_mm256_xor_pd(ny, sign), vx),
+                                _mm256_mul_pd(nx, vy),
+                            ),
+                            _mm256_mul_pd(aj, wj),
+                        ),
+                        _mm256_mul_pd(ai, wi),
                     );
-                    // Force on j: F_n n + F_s t with t = (−n_y, n_x).
-                    let fx = _mm256_sub_pd(_mm256_mul_pd(f_n, nx), _mm256_mul_pd(f_s, ny));
-                    let fy = _mm256_add_pd(_mm256_mul_pd(f_n, ny), _mm256_mul_pd(f_s, nx));
-                    let ti = _mm256_mul_pd(ai, f_s);
-                    let tjn = _mm256_xor_pd(_mm256_mul_pd(aj, f_s), sign);
-                    let (fx, fy) = (_mm256_and_pd(fx, force), _mm256_and_pd(fy, force));
-                    let (ti, tjn) = (_mm256_and_pd(ti, force), _mm256_and_pd(tjn, force));
-                    // Per pair (fx, fy, ti, −tj): i loses (fx, fy, ti), j gains (fx, fy, −tj).
-                    let u0 = _mm256_unpacklo_pd(fx, fy);
-                    let u1 = _mm256_unpackhi_pd(fx, fy);
-                    let u2 = _mm256_unpacklo_pd(ti, tjn);
-                    let u3 = _mm256_unpackhi_pd(ti, tjn);
-                    let rows = [
-                        _mm256_permute2f128_pd::<0x20>(u0, u2),
-                        _mm256_permute2f128_pd::<0x20>(u1, u3),
-                        _mm256_permute2f128_pd::<0x31>(u0, u2),
-                        _mm256_permute2f128_pd::<0x31>(u1, u3),
-                    ];
-                    for q in 0..4 {
-                        let ci = ap.add(4 * ii[q]);
-                        _mm256_storeu_pd(ci, _mm256_sub_pd(_mm256_loadu_pd(ci), rows[q]));
-                        let cj = ap.add(4 * jj[q]);
-                        let g = _mm256_permute4x64_pd::<0b11_11_01_00>(rows[q]);
-                        _mm256_storeu_pd(cj, _mm256_add_pd(_mm256_loadu_pd(cj), g));
+                    let dut = _mm256_mul_pd(vt, dt);
+                    let f_n = _mm256_mul_pd(kn, delta);
+                    let trial = _mm256_sub_pd(fs0, _mm256_mul_pd(kt, dut));
+                    let fmax = _mm256_mul_pd(f_n, tan_phi);
+                    let fric = max_num(min_num(trial, fmax), _mm256_xor_pd(fmax, sign));
+                    let limit = max_num(_mm256_add_pd(at, _mm256_mul_pd(f_n, tan_phi)), zero);
+
+                    let open = _mm256_castsi256_pd(_mm256_cmpeq_epi64(st, open_code));
+                    let bonded = _mm256_castsi256_pd(_mm256_cmpeq_epi64(st, bonded_code));
+                    let fric_st = _mm256_andnot_pd(
+                        _mm256_or_pd(open, bonded),
+                        _mm256_castsi256_pd(_mm256_set1_epi64x(-1)),
+                    );
+                    let apart = _mm256_cmp_pd::<_CMP_GE_OQ>(d2, _mm256_mul_pd(rs, rs));
+                    let bond_ok = _mm256_and_pd(
+                        _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_xor_pd(f_n, sign), an),
+                        _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_andnot_pd(sign, trial), limit),
+                    );
+                    let gone = _mm256_cmp_pd::<_CMP_LE_OQ>(delta, zero);
+                    let rare = _mm256_or_pd(
+                        _mm256_or_pd(
+                            _mm256_andnot_pd(apart, open),
+                            _mm256_andnot_pd(bond_ok, bonded),
+                        ),
+                        _mm256_and_pd(fric_st, gone),
+                    );
+                    let rare = _mm256_movemask_pd(rare);
+                    if rare == 0 {
+                        let force = _mm256_or_pd(
+                            _mm256_and_pd(bonded, bond_ok),
+                            _mm256_andnot_pd(gone, fric_st),
+                        );
+                        let f_s = _mm256_blendv_pd(fric, trial, bonded);
+                        _mm256_storeu_pd(
+                            pairs.fsv.as_mut_ptr().add(p),
+                            _mm256_blendv_pd(fs0, f_s, force),
+                        );
+                        _mm256_storeu_pd(
+                            pairs.fnv.as_mut_ptr().add(p),
+                            _mm256_blendv_pd(fn0, f_n, force),
+                        );
+                        // Force on j: F_n n + F_s t with t = (−n_y, n_x).
+                        let fx = _mm256_sub_pd(_mm256_mul_pd(f_n, nx), _mm256_mul_pd(f_s, ny));
+                        let fy = _mm256_add_pd(_mm256_mul_pd(f_n, ny), _mm256_mul_pd(f_s, nx));
+                        let ti = _mm256_mul_pd(ai, f_s);
+                        let tjn = _mm256_xor_pd(_mm256_mul_pd(aj, f_s), sign);
+                        let (fx, fy) = (_mm256_and_pd(fx, force), _mm256_and_pd(fy, force));
+                        let (ti, tjn) = (_mm256_and_pd(ti, force), _mm256_and_pd(tjn, force));
+                        // Per pair (fx, fy, ti, −tj): i loses (fx, fy, ti), j gains (fx, fy, −tj).
+                        let u0 = _mm256_unpacklo_pd(fx, fy);
+                        let u1 = _mm256_unpackhi_pd(fx, fy);
+                        let u2 = _mm256_unpacklo_pd(ti, tjn);
+                        let u3 = _mm256_unpackhi_pd(ti, tjn);
+                        let rows = [
+                            _mm256_permute2f128_pd::<0x20>(u0, u2),
+                            _mm256_permute2f128_pd::<0x20>(u1, u3),
+                            _mm256_permute2f128_pd::<0x31>(u0, u2),
+                            _mm256_permute2f128_pd::<0x31>(u1, u3),
+                        ];
+                        let out = block.rows.as_mut_ptr().add(o) as *mut f64;
+                        for (q, r) in rows.iter().enumerate() {
+                            _mm256_storeu_pd(out.add(4 * q), *r);
+                        }
+                    }
+                    rare
+                };
+                block.rare[o / 4] = rare != 0;
+                p += 4;
+            }
+            // Phase 3: scatter in pair order; a group with a rare pair is
+            // redone by the portable path.
+            let mut p = base;
+            while p < end {
+                if block.rare[(p - base) / 4] {
+                    let (t, s) = portable_range(block, body, acc, pairs, h, c, p, p + 4);
+                    tension += t;
+                    shear += s;
+                } else {
+                    // SAFETY: indices < n ≤ acc.len() (asserted above); the
+                    // rows p − base .. +4 were written in phase 2.
+                    unsafe {
+                        let rows = block.rows.as_ptr().add(p - base) as *const f64;
+                        for q in 0..4 {
+                            let r = _mm256_loadu_pd(rows.add(4 * q));
+                            let ci = ap.add(4 * *pairs.i.get_unchecked(p + q) as usize);
+                            _mm256_storeu_pd(ci, _mm256_sub_pd(_mm256_loadu_pd(ci), r));
+                            let cj = ap.add(4 * *pairs.j.get_unchecked(p + q) as usize);
+                            let g = _mm256_permute4x64_pd::<0b11_11_01_00>(r);
+                            _mm256_storeu_pd(cj, _mm256_add_pd(_mm256_loadu_pd(cj), g));
+                        }
                     }
                 }
-                rare
-            };
-            if rare != 0 {
-                let (t, s) = portable_range(block, body, acc, pairs, h, c, p, p + 4);
-                tension += t;
-                shear += s;
+                p += 4;
             }
-            p += 4;
+            base = end;
         }
         let (t, s) = portable_range(block, body, acc, pairs, h, c, groups, np);
         (tension + t, shear + s)
