@@ -57,6 +57,10 @@ pub(crate) struct Block {
     fnv: [f64; BLOCK],
     fsv: [f64; BLOCK],
     code: [u8; BLOCK],
+    /// AVX2 pass: per pair (F_x, F_y, torque on i, −torque on j).
+    rows: [[f64; 4]; BLOCK],
+    /// AVX2 pass: per group of four, whether the scalar law must redo it.
+    rare: [bool; BLOCK / 4],
 }
 
 impl Default for Block {
@@ -78,6 +82,8 @@ impl Default for Block {
             fnv: [0.0; BLOCK],
             fsv: [0.0; BLOCK],
             code: [0; BLOCK],
+            rows: [[0.0; 4]; BLOCK],
+            rare: [false; BLOCK / 4],
         }
     }
 }
@@ -160,12 +166,6 @@ fn compute_body(b: &mut Block, m: usize, c: &Consts, pin: PairIn<'_>) {
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn compute_avx2(b: &mut Block, m: usize, c: &Consts, pin: PairIn<'_>) {
-    compute_body(b, m, c, pin)
-}
-
 fn compute_base(b: &mut Block, m: usize, c: &Consts, pin: PairIn<'_>) {
     compute_body(b, m, c, pin)
 }
@@ -197,15 +197,40 @@ pub(crate) struct PairsMut<'a> {
 }
 
 /// The whole force pass. `h` is H row-major, `acc` receives force (x, y)
-/// and torque per disk; returns the bonds broken (tension, shear).
+/// and torque per disk (lane 3 is scratch, never read); returns the bonds
+/// broken (tension, shear).
 pub(crate) fn force_pass(
     block: &mut Block,
     body: &[Body],
     acc: &mut [[f64; 4]],
-    pairs: PairsMut<'_>,
+    mut pairs: PairsMut<'_>,
     h: [f64; 4],
     c: &Consts,
     avx2: bool,
+) -> (u64, u64) {
+    let np = pairs.i.len();
+    #[cfg(target_arch = "x86_64")]
+    if avx2 {
+        // SAFETY: `avx2` is true only when the CPU reports AVX2 (has_avx2).
+        return unsafe { simd::force_pass(block, body, acc, &mut pairs, h, c) };
+    }
+    let _ = avx2;
+    portable_range(block, body, acc, &mut pairs, h, c, 0, np)
+}
+
+/// The portable force pass over pairs `lo..hi`, in blocks (gather, compute,
+/// scatter). Also serves the AVX2 pass for the pairs it leaves to the
+/// scalar law and for the tail.
+#[allow(clippy::too_many_arguments)]
+fn portable_range(
+    block: &mut Block,
+    body: &[Body],
+    acc: &mut [[f64; 4]],
+    pairs: &mut PairsMut<'_>,
+    h: [f64; 4],
+    c: &Consts,
+    lo: usize,
+    hi: usize,
 ) -> (u64, u64) {
     let [h00, h01, h10, h11] = h;
     let law = BondedLinear { tan_phi: c.tan_phi };
@@ -221,11 +246,11 @@ pub(crate) fn force_pass(
         fnv,
         fsv,
     } = pairs;
-    let np = pi.len();
+    let (pi, pj, pk, kn, kt, an, at) = (*pi, *pj, *pk, *kn, *kt, *an, *at);
     let (mut tension, mut shear) = (0u64, 0u64);
-    let mut base = 0;
-    while base < np {
-        let m = BLOCK.min(np - base);
+    let mut base = lo;
+    while base < hi {
+        let m = BLOCK.min(hi - base);
         // Gather.
         for q in 0..m {
             let p = base + q;
@@ -251,18 +276,7 @@ pub(crate) fn force_pass(
             at: &at[r.clone()],
             fs0: &fsv[r],
         };
-        #[cfg(target_arch = "x86_64")]
-        if avx2 {
-            // SAFETY: `avx2` is true only when the CPU reports AVX2 (has_avx2).
-            unsafe { compute_avx2(block, m, c, pin) }
-        } else {
-            compute_base(block, m, c, pin)
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        {
-            let _ = avx2;
-            compute_base(block, m, c, pin)
-        }
+        compute_base(block, m, c, pin);
         // Scatter (and the rare cases, by the scalar law).
         for q in 0..m {
             let p = base + q;
@@ -333,4 +347,453 @@ pub(crate) fn force_pass(
         base += m;
     }
     (tension, shear)
+}
+
+/// Constants of the integration of the disks.
+pub(crate) struct Motion {
+    pub dt: f64,
+    /// Local damping α.
+    pub alpha: f64,
+    /// L row-major.
+    pub l: [f64; 4],
+    /// Affine spin.
+    pub spin: f64,
+}
+
+/// The integration of `Stepper::integrate` (same operations, same bits)
+/// with AVX2, one disk per iteration. With `reference` = (F row-major, the
+/// positions at the last build) it also returns max |x − F x_ref|² over the
+/// new positions (the disk part of the Verlet skin test); 0 otherwise.
+/// Only to be called when [`has_avx2`] is true.
+#[cfg(target_arch = "x86_64")]
+pub(crate) fn integrate_avx2(
+    body: &mut [Body],
+    acc: &[[f64; 4]],
+    rot: &mut [f64],
+    m: &Motion,
+    reference: Option<([f64; 4], &[[f64; 2]])>,
+) -> f64 {
+    assert!(has_avx2());
+    // SAFETY: the CPU has AVX2 (asserted).
+    unsafe { simd::integrate(body, acc, rot, m, reference) }
+}
+
+/// The AVX2 force pass: four pairs per iteration, gathered from the packed
+/// bodies by 4×4 transposes, computed in registers with the operations of
+/// [`compute_body`] in the same order, scattered with one vector add per
+/// disk. A group of four that holds a pair for the scalar law (a contact
+/// that forms, a bond that breaks, a contact that goes) is redone, in pair
+/// order, by [`portable_range`], as is the tail; so forces reach `acc` in
+/// pair order either way and the bits match the portable path.
+#[cfg(target_arch = "x86_64")]
+mod simd {
+    use super::{Body, Consts, Motion, PairsMut, portable_range};
+    use std::arch::x86_64::*;
+
+    /// `x.min(y)` as Rust defines it (the other operand if one is NaN), in
+    /// the form LLVM lowers it to on x86.
+    #[inline(always)]
+    unsafe fn min_num(x: __m256d, y: __m256d) -> __m256d {
+        // SAFETY: register-only AVX intrinsics; the caller enables AVX2.
+        unsafe {
+            let m = _mm256_min_pd(y, x);
+            _mm256_blendv_pd(m, y, _mm256_cmp_pd::<_CMP_UNORD_Q>(x, x))
+        }
+    }
+
+    /// `x.max(y)` as Rust defines it (see [`min_num`]).
+    #[inline(always)]
+    unsafe fn max_num(x: __m256d, y: __m256d) -> __m256d {
+        // SAFETY: as in `min_num`.
+        unsafe {
+            let m = _mm256_max_pd(y, x);
+            _mm256_blendv_pd(m, y, _mm256_cmp_pd::<_CMP_UNORD_Q>(x, x))
+        }
+    }
+
+    /// Rows (x, y, vx, vy) of four bodies → the four fields over the bodies.
+    #[inline(always)]
+    unsafe fn gather4(b: *const Body, ix: [usize; 4]) -> [__m256d; 6] {
+        // SAFETY: the caller guarantees every index is in bounds of the body
+        // array; `Body` is 64-byte aligned with (x, y, vx, vy) at offset 0
+        // and (w, r) at offset 32.
+        unsafe {
+            let row = |q: usize| _mm256_load_pd(b.add(ix[q]) as *const f64);
+            let wr = |q: usize| _mm_load_pd((b.add(ix[q]) as *const f64).add(4));
+            let (a0, a1, a2, a3) = (row(0), row(1), row(2), row(3));
+            let t0 = _mm256_unpacklo_pd(a0, a1);
+            let t1 = _mm256_unpackhi_pd(a0, a1);
+            let t2 = _mm256_unpacklo_pd(a2, a3);
+            let t3 = _mm256_unpackhi_pd(a2, a3);
+            let w02 = _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(wr(0)), wr(2));
+            let w13 = _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(wr(1)), wr(3));
+            [
+                _mm256_permute2f128_pd::<0x20>(t0, t2),
+                _mm256_permute2f128_pd::<0x20>(t1, t3),
+                _mm256_permute2f128_pd::<0x31>(t0, t2),
+                _mm256_permute2f128_pd::<0x31>(t1, t3),
+                _mm256_unpacklo_pd(w02, w13),
+                _mm256_unpackhi_pd(w02, w13),
+            ]
+        }
+    }
+
+    /// See the module doc. Same contract as [`super::force_pass`].
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn force_pass(
+        block: &mut super::Block,
+        body: &[Body],
+        acc: &mut [[f64; 4]],
+        pairs: &mut PairsMut<'_>,
+        h: [f64; 4],
+        c: &Consts,
+    ) -> (u64, u64) {
+        let np = pairs.i.len();
+        let n = body.len();
+        assert!(acc.len() >= n);
+        assert!(
+            pairs.j.len() == np
+                && pairs.k.len() == np
+                && pairs.kn.len() == np
+                && pairs.kt.len() == np
+                && pairs.an.len() == np
+                && pairs.at.len() == np
+                && pairs.state.len() == np
+                && pairs.fnv.len() == np
+                && pairs.fsv.len() == np
+        );
+        // (A max, not `all`, so that the check vectorises.)
+        let top = pairs.i.iter().chain(pairs.j).fold(0u32, |a, &x| a.max(x));
+        assert!(
+            np == 0 || (top as usize) < n,
+            "pair indices within the bodies"
+        );
+        let set = |v: f64| _mm256_set1_pd(v);
+        let (h00, h01, h10, h11) = (set(h[0]), set(h[1]), set(h[2]), set(h[3]));
+        let (l00, l01, l10, l11) = (set(c.l[0]), set(c.l[1]), set(c.l[2]), set(c.l[3]));
+        let (spin, dt, tan_phi) = (set(c.spin), set(c.dt), set(c.tan_phi));
+        let (half, one, zero) = (set(0.5), set(1.0), _mm256_setzero_pd());
+        let sign = set(-0.0);
+        let kperm = _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7);
+        let open_code = _mm256_setzero_si256();
+        let bonded_code = _mm256_set1_epi64x(crate::contacts::PairState::Bonded as i64);
+        let bp = body.as_ptr();
+        let ap = acc.as_mut_ptr() as *mut f64;
+        let (mut tension, mut shear) = (0u64, 0u64);
+        let groups = np / 4 * 4;
+        let mut base = 0;
+        while base < groups {
+            let end = groups.min(base + super::BLOCK);
+            // Three short loops rather than one long one: each iteration's
+            // dependency chain stays short, so that more iterations are in
+            // flight (it matters most when a sibling hyperthread halves the
+            // reorder buffer).
+            // Phase 1: gather the block's branch vectors and velocities.
+            let mut p = base;
+            while p < end {
+                // SAFETY: p + 3 < np, every array has np entries (asserted),
+                // every pair index is < n (asserted), o + 3 < BLOCK.
+                unsafe {
+                    let ii = [0, 1, 2, 3].map(|q| *pairs.i.get_unchecked(p + q) as usize);
+                    let jj = [0, 1, 2, 3].map(|q| *pairs.j.get_unchecked(p + q) as usize);
+                    let [xi, yi, vxi, vyi, wi, ri] = gather4(bp, ii);
+                    let [xj, yj, vxj, vyj, wj, rj] = gather4(bp, jj);
+                    let kv = _mm256_permutevar8x32_epi32(
+                        _mm256_loadu_si256(pairs.k.as_ptr().add(p) as *const __m256i),
+                        kperm,
+                    );
+                    let kx = _mm256_cvtepi32_pd(_mm256_castsi256_si128(kv));
+                    let ky = _mm256_cvtepi32_pd(_mm256_extracti128_si256::<1>(kv));
+                    let lx = _mm256_sub_pd(
+                        _mm256_add_pd(
+                            _mm256_add_pd(xj, _mm256_mul_pd(h00, kx)),
+                            _mm256_mul_pd(h01, ky),
+                        ),
+                        xi,
+                    );
+                    let ly = _mm256_sub_pd(
+                        _mm256_add_pd(
+                            _mm256_add_pd(yj, _mm256_mul_pd(h10, kx)),
+                            _mm256_mul_pd(h11, ky),
+                        ),
+                        yi,
+                    );
+                    let dvx = _mm256_sub_pd(vxj, vxi);
+                    let dvy = _mm256_sub_pd(vyj, vyi);
+                    let wi = _mm256_add_pd(wi, spin);
+                    let wj = _mm256_add_pd(wj, spin);
+
+                    let o = p - base;
+                    let st =
+                        |a: &mut [f64; super::BLOCK], v| _mm256_storeu_pd(a.as_mut_ptr().add(o), v);
+                    st(&mut block.lx, lx);
+                    st(&mut block.ly, ly);
+                    st(&mut block.dvx, dvx);
+                    st(&mut block.dvy, dvy);
+                    st(&mut block.wi, wi);
+                    st(&mut block.wj, wj);
+                    st(&mut block.ri, ri);
+                    st(&mut block.rj, rj);
+                }
+                p += 4;
+            }
+            // Phase 2: the law, into per-pair force rows.
+            let mut p = base;
+            while p < end {
+                let o = p - base;
+                // SAFETY: as in phase 1.
+                let rare = unsafe {
+                    let lb = |a: &[f64; super::BLOCK]| _mm256_loadu_pd(a.as_ptr().add(o));
+                    let (lx, ly, dvx, dvy) =
+                        (lb(&block.lx), lb(&block.ly), lb(&block.dvx), lb(&block.dvy));
+                    let (wi, wj, ri, rj) =
+                        (lb(&block.wi), lb(&block.wj), lb(&block.ri), lb(&block.rj));
+                    let ld = |a: &[f64]| _mm256_loadu_pd(a.as_ptr().add(p));
+                    let (kn, kt, an, at) = (ld(pairs.kn), ld(pairs.kt), ld(pairs.an), ld(pairs.at));
+                    let fs0 = ld(pairs.fsv);
+                    let fn0 = ld(pairs.fnv);
+                    let st = _mm256_cvtepu8_epi64(_mm_cvtsi32_si128(
+                        (pairs.state.as_ptr().add(p) as *const i32).read_unaligned(),
+                    ));
+
+                    let d2 = _mm256_add_pd(_mm256_mul_pd(lx, lx), _mm256_mul_pd(ly, ly));
+                    let rs = _mm256_add_pd(ri, rj);
+                    let d = _mm256_sqrt_pd(d2);
+                    let inv = _mm256_div_pd(one, d);
+                    let nx = _mm256_mul_pd(lx, inv);
+                    let ny = _mm256_mul_pd(ly, inv);
+                    let delta = _mm256_sub_pd(rs, d);
+                    let hd = _mm256_mul_pd(half, delta);
+                    let ai = _mm256_sub_pd(ri, hd);
+                    let aj = _mm256_sub_pd(rj, hd);
+                    let vx = _mm256_add_pd(
+                        _mm256_add_pd(_mm256_mul_pd(l00, lx), _mm256_mul_pd(l01, ly)),
+                        dvx,
+                    );
+                    let vy = _mm256_add_pd(
+                        _mm256_add_pd(_mm256_mul_pd(l10, lx), _mm256_mul_pd(l11, ly)),
+                        dvy,
+                    );
+                    let vt = _mm256_sub_pd(
+                        _mm256_sub_pd(
+                            _mm256_add_pd(
+                                _mm256_mul_pd(_mm256_xor_pd(ny, sign), vx),
+                                _mm256_mul_pd(nx, vy),
+                            ),
+                            _mm256_mul_pd(aj, wj),
+                        ),
+                        _mm256_mul_pd(ai, wi),
+                    );
+                    let dut = _mm256_mul_pd(vt, dt);
+                    let f_n = _mm256_mul_pd(kn, delta);
+                    let trial = _mm256_sub_pd(fs0, _mm256_mul_pd(kt, dut));
+                    let fmax = _mm256_mul_pd(f_n, tan_phi);
+                    let fric = max_num(min_num(trial, fmax), _mm256_xor_pd(fmax, sign));
+                    let limit = max_num(_mm256_add_pd(at, _mm256_mul_pd(f_n, tan_phi)), zero);
+
+                    let open = _mm256_castsi256_pd(_mm256_cmpeq_epi64(st, open_code));
+                    let bonded = _mm256_castsi256_pd(_mm256_cmpeq_epi64(st, bonded_code));
+                    let fric_st = _mm256_andnot_pd(
+                        _mm256_or_pd(open, bonded),
+                        _mm256_castsi256_pd(_mm256_set1_epi64x(-1)),
+                    );
+                    let apart = _mm256_cmp_pd::<_CMP_GE_OQ>(d2, _mm256_mul_pd(rs, rs));
+                    let bond_ok = _mm256_and_pd(
+                        _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_xor_pd(f_n, sign), an),
+                        _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_andnot_pd(sign, trial), limit),
+                    );
+                    let gone = _mm256_cmp_pd::<_CMP_LE_OQ>(delta, zero);
+                    let rare = _mm256_or_pd(
+                        _mm256_or_pd(
+                            _mm256_andnot_pd(apart, open),
+                            _mm256_andnot_pd(bond_ok, bonded),
+                        ),
+                        _mm256_and_pd(fric_st, gone),
+                    );
+                    let rare = _mm256_movemask_pd(rare);
+                    if rare == 0 {
+                        let force = _mm256_or_pd(
+                            _mm256_and_pd(bonded, bond_ok),
+                            _mm256_andnot_pd(gone, fric_st),
+                        );
+                        let f_s = _mm256_blendv_pd(fric, trial, bonded);
+                        _mm256_storeu_pd(
+                            pairs.fsv.as_mut_ptr().add(p),
+                            _mm256_blendv_pd(fs0, f_s, force),
+                        );
+                        _mm256_storeu_pd(
+                            pairs.fnv.as_mut_ptr().add(p),
+                            _mm256_blendv_pd(fn0, f_n, force),
+                        );
+                        // Force on j: F_n n + F_s t with t = (−n_y, n_x).
+                        let fx = _mm256_sub_pd(_mm256_mul_pd(f_n, nx), _mm256_mul_pd(f_s, ny));
+                        let fy = _mm256_add_pd(_mm256_mul_pd(f_n, ny), _mm256_mul_pd(f_s, nx));
+                        let ti = _mm256_mul_pd(ai, f_s);
+                        let tjn = _mm256_xor_pd(_mm256_mul_pd(aj, f_s), sign);
+                        let (fx, fy) = (_mm256_and_pd(fx, force), _mm256_and_pd(fy, force));
+                        let (ti, tjn) = (_mm256_and_pd(ti, force), _mm256_and_pd(tjn, force));
+                        // Per pair (fx, fy, ti, −tj): i loses (fx, fy, ti), j gains (fx, fy, −tj).
+                        let u0 = _mm256_unpacklo_pd(fx, fy);
+                        let u1 = _mm256_unpackhi_pd(fx, fy);
+                        let u2 = _mm256_unpacklo_pd(ti, tjn);
+                        let u3 = _mm256_unpackhi_pd(ti, tjn);
+                        let rows = [
+                            _mm256_permute2f128_pd::<0x20>(u0, u2),
+                            _mm256_permute2f128_pd::<0x20>(u1, u3),
+                            _mm256_permute2f128_pd::<0x31>(u0, u2),
+                            _mm256_permute2f128_pd::<0x31>(u1, u3),
+                        ];
+                        let out = block.rows.as_mut_ptr().add(o) as *mut f64;
+                        for (q, r) in rows.iter().enumerate() {
+                            _mm256_storeu_pd(out.add(4 * q), *r);
+                        }
+                    }
+                    rare
+                };
+                block.rare[o / 4] = rare != 0;
+                p += 4;
+            }
+            // Phase 3: scatter in pair order; a group with a rare pair is
+            // redone by the portable path.
+            let mut p = base;
+            while p < end {
+                if block.rare[(p - base) / 4] {
+                    let (t, s) = portable_range(block, body, acc, pairs, h, c, p, p + 4);
+                    tension += t;
+                    shear += s;
+                } else {
+                    // SAFETY: indices < n ≤ acc.len() (asserted above); the
+                    // rows p − base .. +4 were written in phase 2.
+                    unsafe {
+                        let rows = block.rows.as_ptr().add(p - base) as *const f64;
+                        for q in 0..4 {
+                            let r = _mm256_loadu_pd(rows.add(4 * q));
+                            let ci = ap.add(4 * *pairs.i.get_unchecked(p + q) as usize);
+                            _mm256_storeu_pd(ci, _mm256_sub_pd(_mm256_loadu_pd(ci), r));
+                            let cj = ap.add(4 * *pairs.j.get_unchecked(p + q) as usize);
+                            let g = _mm256_permute4x64_pd::<0b11_11_01_00>(r);
+                            _mm256_storeu_pd(cj, _mm256_add_pd(_mm256_loadu_pd(cj), g));
+                        }
+                    }
+                }
+                p += 4;
+            }
+            base = end;
+        }
+        let (t, s) = portable_range(block, body, acc, pairs, h, c, groups, np);
+        (tension + t, shear + s)
+    }
+
+    /// One disk of [`integrate`]: returns the new (x, y).
+    #[inline(always)]
+    unsafe fn move_disk(b: *mut f64, f: *const f64, rot: *mut f64, k: &MotionConsts) -> __m128d {
+        // SAFETY: `b` points at an aligned `Body`, `f` at its force row and
+        // `rot` at its rotation (the caller checks the bounds).
+        unsafe {
+            let p = _mm256_load_pd(b);
+            let q = _mm256_load_pd(b.add(4));
+            // (1/m, 1/m, 1/I, ·), lane 3 masked off below.
+            let im = _mm256_permute4x64_pd::<0b11_11_10_10>(q);
+            let a = _mm256_and_pd(_mm256_mul_pd(_mm256_loadu_pd(f), im), k.keep3);
+            // (vx, vy, w, r): r gains 0·dt and stays.
+            let v = _mm256_permute2f128_pd::<0x21>(p, q);
+            let s = _mm256_mul_pd(a, _mm256_add_pd(v, _mm256_mul_pd(k.hdt, a)));
+            let neg = _mm256_cmp_pd::<_CMP_LT_OQ>(s, k.zero);
+            let pos = _mm256_cmp_pd::<_CMP_GT_OQ>(s, k.zero);
+            let fac = _mm256_blendv_pd(_mm256_blendv_pd(k.one, k.f_neg, neg), k.f_pos, pos);
+            let a = _mm256_mul_pd(a, fac);
+            let v = _mm256_add_pd(v, _mm256_mul_pd(a, k.dt));
+            let xy = _mm256_castpd256_pd128(p);
+            let vxy = _mm256_castpd256_pd128(v);
+            let lx = _mm_add_pd(
+                _mm_mul_pd(k.lc0, _mm_movedup_pd(xy)),
+                _mm_mul_pd(k.lc1, _mm_unpackhi_pd(xy, xy)),
+            );
+            let xy = _mm_add_pd(xy, _mm_mul_pd(_mm_add_pd(lx, vxy), k.dt2));
+            _mm256_store_pd(
+                b,
+                _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(xy), vxy),
+            );
+            _mm256_store_pd(b.add(4), _mm256_permute2f128_pd::<0x31>(v, q));
+            let w = _mm_cvtsd_f64(_mm256_extractf128_pd::<1>(v));
+            *rot += (w + k.spin) * k.dts;
+            xy
+        }
+    }
+
+    struct MotionConsts {
+        dt: __m256d,
+        hdt: __m256d,
+        f_pos: __m256d,
+        f_neg: __m256d,
+        one: __m256d,
+        zero: __m256d,
+        keep3: __m256d,
+        lc0: __m128d,
+        lc1: __m128d,
+        dt2: __m128d,
+        spin: f64,
+        dts: f64,
+    }
+
+    /// See [`super::integrate_avx2`].
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn integrate(
+        body: &mut [Body],
+        acc: &[[f64; 4]],
+        rot: &mut [f64],
+        m: &Motion,
+        reference: Option<([f64; 4], &[[f64; 2]])>,
+    ) -> f64 {
+        let n = body.len();
+        assert!(acc.len() >= n && rot.len() >= n);
+        let dt = m.dt;
+        let k = MotionConsts {
+            dt: _mm256_set1_pd(dt),
+            hdt: _mm256_set1_pd(0.5 * dt),
+            f_pos: _mm256_set1_pd(1.0 - m.alpha),
+            f_neg: _mm256_set1_pd(1.0 + m.alpha),
+            one: _mm256_set1_pd(1.0),
+            zero: _mm256_setzero_pd(),
+            keep3: _mm256_castsi256_pd(_mm256_setr_epi64x(-1, -1, -1, 0)),
+            lc0: _mm_setr_pd(m.l[0], m.l[2]),
+            lc1: _mm_setr_pd(m.l[1], m.l[3]),
+            dt2: _mm_set1_pd(dt),
+            spin: m.spin,
+            dts: dt,
+        };
+        let bp = body.as_mut_ptr() as *mut f64;
+        let (fp, rp) = (acc.as_ptr() as *const f64, rot.as_mut_ptr());
+        match reference {
+            None => {
+                for i in 0..n {
+                    // SAFETY: i < n ≤ acc.len(), rot.len() (asserted).
+                    unsafe { move_disk(bp.add(8 * i), fp.add(4 * i), rp.add(i), &k) };
+                }
+                0.0
+            }
+            Some((f, x0)) => {
+                assert!(x0.len() >= n);
+                let (fc0, fc1) = (_mm_setr_pd(f[0], f[2]), _mm_setr_pd(f[1], f[3]));
+                let mut max2 = _mm_setzero_pd();
+                for i in 0..n {
+                    // SAFETY: i < n ≤ acc.len(), rot.len(), x0.len() (asserted).
+                    unsafe {
+                        let xy = move_disk(bp.add(8 * i), fp.add(4 * i), rp.add(i), &k);
+                        let r = _mm_loadu_pd(x0.as_ptr().add(i) as *const f64);
+                        let fx = _mm_add_pd(
+                            _mm_mul_pd(fc0, _mm_movedup_pd(r)),
+                            _mm_mul_pd(fc1, _mm_unpackhi_pd(r, r)),
+                        );
+                        let d = _mm_sub_pd(xy, fx);
+                        let sq = _mm_mul_pd(d, d);
+                        let s = _mm_add_sd(sq, _mm_unpackhi_pd(sq, sq));
+                        // f64::max(max2, s): max2 if s is NaN.
+                        max2 = _mm_max_sd(s, max2);
+                    }
+                }
+                _mm_cvtsd_f64(max2)
+            }
+        }
+    }
 }
