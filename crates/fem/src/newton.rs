@@ -132,7 +132,10 @@ pub struct NewtonSettings {
     /// (free dofs only), clamped to [0.1, 10]. With a tangent much stiffer
     /// than the material (the DEM cells' affine tangent after yield) the
     /// plain iteration contracts by only ~0.9 per step; the relaxation
-    /// extrapolates along the slow mode. Off: plain (quasi-)Newton.
+    /// extrapolates along the slow mode. Off: plain (quasi-)Newton. The
+    /// displacement ratio of the convergence test is taken on the Newton
+    /// correction before relaxation (ω < 1 must not make a step look
+    /// converged).
     #[serde(default)]
     pub aitken: bool,
     /// Accept the last iterate of a sub-step that did not converge at the
@@ -931,6 +934,9 @@ impl Solver {
         for iteration in 1..=settings.max_iterations {
             sc.factorise()?;
             sc.solve()?;
+            // The convergence test takes the Newton correction itself: a
+            // relaxation factor ω < 1 must not make a step look converged.
+            let dnorm = norm(&sc.rhs);
             if settings.aitken && iteration >= 2 {
                 if iteration >= 3 {
                     let (mut num, mut den) = (0.0, 0.0);
@@ -954,7 +960,6 @@ impl Solver {
             for (u, d) in sc.du.iter_mut().zip(sc.rhs.iter()) {
                 *u += d;
             }
-            let dnorm = norm(&sc.rhs);
             let unorm = norm(&sc.du);
             // Floor of the denominator: 1e-10 of the specimen size per dof,
             // so that a step in which nothing moves (‖Δu‖ at round-off)
