@@ -232,6 +232,19 @@ fn headline(run: &RunDir, st: &Stages, on: (Option<usize>, bool)) -> Vec<(String
                 ));
             }
         }
+        if let Some(f) = &g.force_ratio {
+            let finite: Vec<f64> = f.iter().copied().filter(|v| v.is_finite()).collect();
+            if !finite.is_empty() {
+                let worst = finite.iter().copied().fold(0.0, f64::max);
+                let mut sorted = finite.clone();
+                sorted.sort_by(f64::total_cmp);
+                let median = sorted[sorted.len() / 2];
+                rows.push((
+                    "force ratio ‖R‖/‖f‖ left by the steps".into(),
+                    format!("median {median:.1e}, largest {worst:.1e} (global.csv force_ratio)"),
+                ));
+            }
+        }
     }
     let at = |i: Option<usize>| {
         i.map_or("not found".to_string(), |i| {

@@ -117,6 +117,8 @@ pub struct Global {
     pub debonded_total: Option<Vec<f64>>,
     /// Sub-steps accepted without Newton convergence, per step (if recorded).
     pub unconverged: Option<Vec<f64>>,
+    /// Largest force ratio left by an accepted sub-step, per step (if recorded).
+    pub force_ratio: Option<Vec<f64>>,
 }
 
 impl Global {
@@ -136,6 +138,7 @@ impl Global {
             debonded_step: t.req("debonded_step")?,
             debonded_total: t.col("debonded_total"),
             unconverged: t.col("unconverged"),
+            force_ratio: t.col("force_ratio"),
         })
     }
 
