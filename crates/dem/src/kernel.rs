@@ -390,27 +390,6 @@ mod simd {
     use super::{Body, Consts, Motion, PairsMut, portable_range};
     use std::arch::x86_64::*;
 
-    /// `x.min(y)` as Rust defines it (the other operand if one is NaN), in
-    /// the form LLVM lowers it to on x86.
-    #[inline(always)]
-    unsafe fn min_num(x: __m256d, y: __m256d) -> __m256d {
-        // SAFETY: register-only AVX intrinsics; the caller enables AVX2.
-        unsafe {
-            let m = _mm256_min_pd(y, x);
-            _mm256_blendv_pd(m, y, _mm256_cmp_pd::<_CMP_UNORD_Q>(x, x))
-        }
-    }
-
-    /// `x.max(y)` as Rust defines it (see [`min_num`]).
-    #[inline(always)]
-    unsafe fn max_num(x: __m256d, y: __m256d) -> __m256d {
-        // SAFETY: as in `min_num`.
-        unsafe {
-            let m = _mm256_max_pd(y, x);
-            _mm256_blendv_pd(m, y, _mm256_cmp_pd::<_CMP_UNORD_Q>(x, x))
-        }
-    }
-
     /// Rows (x, y, vx, vy) of four bodies → the four fields over the bodies.
     #[inline(always)]
     unsafe fn gather4(b: *const Body, ix: [usize; 4]) -> [__m256d; 6] {
@@ -477,6 +456,7 @@ mod simd {
         let kperm = _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7);
         let open_code = _mm256_setzero_si256();
         let bonded_code = _mm256_set1_epi64x(crate::contacts::PairState::Bonded as i64);
+        let fric_code = _mm256_set1_epi64x(crate::contacts::PairState::Frictional as i64);
         let bp = body.as_ptr();
         let ap = acc.as_mut_ptr() as *mut f64;
         let (mut tension, mut shear) = (0u64, 0u64);
@@ -588,15 +568,18 @@ mod simd {
                     let f_n = _mm256_mul_pd(kn, delta);
                     let trial = _mm256_sub_pd(fs0, _mm256_mul_pd(kt, dut));
                     let fmax = _mm256_mul_pd(f_n, tan_phi);
-                    let fric = max_num(min_num(trial, fmax), _mm256_xor_pd(fmax, sign));
-                    let limit = max_num(_mm256_add_pd(at, _mm256_mul_pd(f_n, tan_phi)), zero);
+                    // `trial.min(fmax).max(-fmax)` and `(at + f_n tan φ).max(0)`
+                    // as plain min/max: they agree with Rust's min/max
+                    // unless an operand is NaN, and a group with a NaN there
+                    // goes to the scalar law (`nan` below; a NaN limit fails
+                    // `bond_ok`).
+                    let fric = _mm256_max_pd(_mm256_xor_pd(fmax, sign), _mm256_min_pd(fmax, trial));
+                    let limit = _mm256_max_pd(zero, _mm256_add_pd(at, _mm256_mul_pd(f_n, tan_phi)));
+                    let nan = _mm256_cmp_pd::<_CMP_UNORD_Q>(trial, fmax);
 
                     let open = _mm256_castsi256_pd(_mm256_cmpeq_epi64(st, open_code));
                     let bonded = _mm256_castsi256_pd(_mm256_cmpeq_epi64(st, bonded_code));
-                    let fric_st = _mm256_andnot_pd(
-                        _mm256_or_pd(open, bonded),
-                        _mm256_castsi256_pd(_mm256_set1_epi64x(-1)),
-                    );
+                    let fric_st = _mm256_castsi256_pd(_mm256_cmpeq_epi64(st, fric_code));
                     let apart = _mm256_cmp_pd::<_CMP_GE_OQ>(d2, _mm256_mul_pd(rs, rs));
                     let bond_ok = _mm256_and_pd(
                         _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_xor_pd(f_n, sign), an),
@@ -608,7 +591,7 @@ mod simd {
                             _mm256_andnot_pd(apart, open),
                             _mm256_andnot_pd(bond_ok, bonded),
                         ),
-                        _mm256_and_pd(fric_st, gone),
+                        _mm256_or_pd(_mm256_and_pd(fric_st, gone), nan),
                     );
                     let rare = _mm256_movemask_pd(rare);
                     if rare == 0 {
