@@ -667,11 +667,12 @@ mod simd {
         (tension + t, shear + s)
     }
 
-    /// One disk of [`integrate`]: returns the new (x, y).
+    /// The velocities of one disk of [`integrate`] (first loop): damped
+    /// accelerations, then v ← v + a dt for (vx, vy) and w.
     #[inline(always)]
-    unsafe fn move_disk(b: *mut f64, f: *const f64, rot: *mut f64, k: &MotionConsts) -> __m128d {
-        // SAFETY: `b` points at an aligned `Body`, `f` at its force row and
-        // `rot` at its rotation (the caller checks the bounds).
+    unsafe fn kick_disk(b: *mut f64, f: *const f64, k: &MotionConsts) {
+        // SAFETY: `b` points at an aligned `Body` and `f` at its force row
+        // (the caller checks the bounds).
         unsafe {
             let p = _mm256_load_pd(b);
             let q = _mm256_load_pd(b.add(4));
@@ -686,20 +687,28 @@ mod simd {
             let fac = _mm256_blendv_pd(_mm256_blendv_pd(k.one, k.f_neg, neg), k.f_pos, pos);
             let a = _mm256_mul_pd(a, fac);
             let v = _mm256_add_pd(v, _mm256_mul_pd(a, k.dt));
-            let xy = _mm256_castpd256_pd128(p);
-            let vxy = _mm256_castpd256_pd128(v);
+            // (vx, vy) and (w, r) stored as halves.
+            _mm_store_pd(b.add(2), _mm256_castpd256_pd128(v));
+            _mm_store_pd(b.add(4), _mm256_extractf128_pd::<1>(v));
+        }
+    }
+
+    /// The position and rotation of one disk of [`integrate`] (second
+    /// loop, after [`kick_disk`]): returns the new (x, y).
+    #[inline(always)]
+    unsafe fn drift_disk(b: *mut f64, rot: *mut f64, k: &MotionConsts) -> __m128d {
+        // SAFETY: `b` points at an aligned `Body` and `rot` at its rotation
+        // (the caller checks the bounds).
+        unsafe {
+            let xy = _mm_load_pd(b);
+            let vxy = _mm_load_pd(b.add(2));
             let lx = _mm_add_pd(
                 _mm_mul_pd(k.lc0, _mm_movedup_pd(xy)),
                 _mm_mul_pd(k.lc1, _mm_unpackhi_pd(xy, xy)),
             );
             let xy = _mm_add_pd(xy, _mm_mul_pd(_mm_add_pd(lx, vxy), k.dt2));
-            _mm256_store_pd(
-                b,
-                _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(xy), vxy),
-            );
-            _mm256_store_pd(b.add(4), _mm256_permute2f128_pd::<0x31>(v, q));
-            let w = _mm_cvtsd_f64(_mm256_extractf128_pd::<1>(v));
-            *rot += (w + k.spin) * k.dts;
+            _mm_store_pd(b, xy);
+            *rot += (*b.add(4) + k.spin) * k.dts;
             xy
         }
     }
@@ -747,22 +756,33 @@ mod simd {
         };
         let bp = body.as_mut_ptr() as *mut f64;
         let (fp, rp) = (acc.as_ptr() as *const f64, rot.as_mut_ptr());
+        // Two short loops (velocities, then positions and the skin test)
+        // rather than one long one: each iteration's dependency chain is
+        // shorter, so more disks are in flight.
+        let kick_all = |bp: *mut f64, fp: *const f64, n: usize, k: &MotionConsts| {
+            for i in 0..n {
+                // SAFETY: i < n ≤ body.len(), acc.len() (asserted).
+                unsafe { kick_disk(bp.add(8 * i), fp.add(4 * i), k) };
+            }
+        };
         match reference {
             None => {
+                kick_all(bp, fp, n, &k);
                 for i in 0..n {
-                    // SAFETY: i < n ≤ acc.len(), rot.len() (asserted).
-                    unsafe { move_disk(bp.add(8 * i), fp.add(4 * i), rp.add(i), &k) };
+                    // SAFETY: i < n ≤ rot.len() (asserted).
+                    unsafe { drift_disk(bp.add(8 * i), rp.add(i), &k) };
                 }
                 0.0
             }
             Some((f, x0)) => {
                 assert!(x0.len() >= n);
                 let (fc0, fc1) = (_mm_setr_pd(f[0], f[2]), _mm_setr_pd(f[1], f[3]));
+                kick_all(bp, fp, n, &k);
                 let mut max2 = _mm_setzero_pd();
                 for i in 0..n {
-                    // SAFETY: i < n ≤ acc.len(), rot.len(), x0.len() (asserted).
+                    // SAFETY: i < n ≤ rot.len(), x0.len() (asserted).
                     unsafe {
-                        let xy = move_disk(bp.add(8 * i), fp.add(4 * i), rp.add(i), &k);
+                        let xy = drift_disk(bp.add(8 * i), rp.add(i), &k);
                         let r = _mm_loadu_pd(x0.as_ptr().add(i) as *const f64);
                         let fx = _mm_add_pd(
                             _mm_mul_pd(fc0, _mm_movedup_pd(r)),
