@@ -556,10 +556,10 @@ mod simd {
                     );
                     let vt = _mm256_sub_pd(
                         _mm256_sub_pd(
-                            _mm256_add_pd(
-                                _mm256_mul_pd(_mm256_xor_pd(ny, sign), vx),
-                                _mm256_mul_pd(nx, vy),
-                            ),
+                            // −n_y v_x + n_x v_y, as n_x v_y − n_y v_x: the same
+                            // bits (b + (−c) is b − c, and −(n_y v_x) rounds as
+                            // n_y v_x).
+                            _mm256_sub_pd(_mm256_mul_pd(nx, vy), _mm256_mul_pd(ny, vx)),
                             _mm256_mul_pd(aj, wj),
                         ),
                         _mm256_mul_pd(ai, wi),
@@ -595,26 +595,26 @@ mod simd {
                     );
                     let rare = _mm256_movemask_pd(rare);
                     if rare == 0 {
-                        let force = _mm256_or_pd(
-                            _mm256_and_pd(bonded, bond_ok),
-                            _mm256_andnot_pd(gone, fric_st),
-                        );
+                        // Without a rare pair, every pair not open has a force
+                        // (an intact bond or a contact that stays) and an open
+                        // one none: its force is masked to ±0, and adding ±0 to
+                        // an accumulator is exact (a sum that starts at +0 is
+                        // never −0).
                         let f_s = _mm256_blendv_pd(fric, trial, bonded);
                         _mm256_storeu_pd(
                             pairs.fsv.as_mut_ptr().add(p),
-                            _mm256_blendv_pd(fs0, f_s, force),
+                            _mm256_blendv_pd(f_s, fs0, open),
                         );
                         _mm256_storeu_pd(
                             pairs.fnv.as_mut_ptr().add(p),
-                            _mm256_blendv_pd(fn0, f_n, force),
+                            _mm256_blendv_pd(f_n, fn0, open),
                         );
+                        let (f_n, f_s) = (_mm256_andnot_pd(open, f_n), _mm256_andnot_pd(open, f_s));
                         // Force on j: F_n n + F_s t with t = (−n_y, n_x).
                         let fx = _mm256_sub_pd(_mm256_mul_pd(f_n, nx), _mm256_mul_pd(f_s, ny));
                         let fy = _mm256_add_pd(_mm256_mul_pd(f_n, ny), _mm256_mul_pd(f_s, nx));
                         let ti = _mm256_mul_pd(ai, f_s);
                         let tjn = _mm256_xor_pd(_mm256_mul_pd(aj, f_s), sign);
-                        let (fx, fy) = (_mm256_and_pd(fx, force), _mm256_and_pd(fy, force));
-                        let (ti, tjn) = (_mm256_and_pd(ti, force), _mm256_and_pd(tjn, force));
                         // Per pair (fx, fy, ti, −tj): i loses (fx, fy, ti), j gains (fx, fy, −tj).
                         let u0 = _mm256_unpacklo_pd(fx, fy);
                         let u1 = _mm256_unpackhi_pd(fx, fy);
