@@ -57,10 +57,6 @@ pub(crate) struct Block {
     fnv: [f64; BLOCK],
     fsv: [f64; BLOCK],
     code: [u8; BLOCK],
-    /// AVX2 pass: per pair (F_x, F_y, torque on i, −torque on j).
-    rows: [[f64; 4]; BLOCK],
-    /// AVX2 pass: per group of four, whether the scalar law must redo it.
-    rare: [bool; BLOCK / 4],
 }
 
 impl Default for Block {
@@ -82,8 +78,6 @@ impl Default for Block {
             fnv: [0.0; BLOCK],
             fsv: [0.0; BLOCK],
             code: [0; BLOCK],
-            rows: [[0.0; 4]; BLOCK],
-            rare: [false; BLOCK / 4],
         }
     }
 }
@@ -464,8 +458,8 @@ mod simd {
         let mut base = 0;
         while base < groups {
             let end = groups.min(base + super::BLOCK);
-            // Three short loops rather than one long one: each iteration's
-            // dependency chain stays short, so that more iterations are in
+            // Two loops rather than one long one: each iteration's
+            // dependency chain stays shorter, so that more iterations are in
             // flight (it matters most when a sibling hyperthread halves the
             // reorder buffer).
             // Phase 1: gather the block's branch vectors and velocities.
@@ -517,12 +511,14 @@ mod simd {
                 }
                 p += 4;
             }
-            // Phase 2: the law, into per-pair force rows.
+            // Phase 2: the law, per group of four, and the scatter of its
+            // forces (a group with a rare pair is redone by the portable
+            // path there, so forces still reach `acc` in pair order).
             let mut p = base;
             while p < end {
                 let o = p - base;
                 // SAFETY: as in phase 1.
-                let rare = unsafe {
+                let (rare, rows) = unsafe {
                     let lb = |a: &[f64; super::BLOCK]| _mm256_loadu_pd(a.as_ptr().add(o));
                     let (lx, ly, dvx, dvy) =
                         (lb(&block.lx), lb(&block.ly), lb(&block.dvx), lb(&block.dvy));
@@ -626,31 +622,22 @@ mod simd {
                             _mm256_permute2f128_pd::<0x31>(u0, u2),
                             _mm256_permute2f128_pd::<0x31>(u1, u3),
                         ];
-                        let out = block.rows.as_mut_ptr().add(o) as *mut f64;
-                        for (q, r) in rows.iter().enumerate() {
-                            _mm256_storeu_pd(out.add(4 * q), *r);
-                        }
+                        (rare, rows)
+                    } else {
+                        (rare, [zero; 4])
                     }
-                    rare
                 };
-                block.rare[o / 4] = rare != 0;
-                p += 4;
-            }
-            // Phase 3: scatter in pair order; a group with a rare pair is
-            // redone by the portable path.
-            let mut p = base;
-            while p < end {
-                if block.rare[(p - base) / 4] {
+                if rare != 0 {
+                    // Redone by the portable path, in pair order (the groups
+                    // before are scattered already; it reuses only the block
+                    // scratch of the groups done).
                     let (t, s) = portable_range(block, body, acc, pairs, h, c, p, p + 4);
                     tension += t;
                     shear += s;
                 } else {
-                    // SAFETY: indices < n ≤ acc.len() (asserted above); the
-                    // rows p − base .. +4 were written in phase 2.
+                    // Scatter. SAFETY: indices < n ≤ acc.len() (asserted above).
                     unsafe {
-                        let rows = block.rows.as_ptr().add(p - base) as *const f64;
-                        for q in 0..4 {
-                            let r = _mm256_loadu_pd(rows.add(4 * q));
+                        for (q, r) in rows.into_iter().enumerate() {
                             let ci = ap.add(4 * *pairs.i.get_unchecked(p + q) as usize);
                             _mm256_storeu_pd(ci, _mm256_sub_pd(_mm256_loadu_pd(ci), r));
                             let cj = ap.add(4 * *pairs.j.get_unchecked(p + q) as usize);
