@@ -700,6 +700,36 @@ mod simd {
         }
     }
 
+    /// [`drift_disk`] for two consecutive disks at once (`b` at the first
+    /// `Body`, `rot` at its rotation): the same operations, lane-wise;
+    /// returns (x₀, y₀, x₁, y₁).
+    #[inline(always)]
+    unsafe fn drift_two(b: *mut f64, rot: *mut f64, k: &MotionConsts) -> __m256d {
+        // SAFETY: `b` points at two consecutive aligned bodies and `rot` at
+        // their two rotations (the caller checks the bounds).
+        unsafe {
+            let two = |o: usize| {
+                _mm256_insertf128_pd::<1>(
+                    _mm256_castpd128_pd256(_mm_load_pd(b.add(o))),
+                    _mm_load_pd(b.add(8 + o)),
+                )
+            };
+            let (xy, vxy) = (two(0), two(2));
+            let lx = _mm256_add_pd(
+                _mm256_mul_pd(k.lc0w, _mm256_movedup_pd(xy)),
+                _mm256_mul_pd(k.lc1w, _mm256_unpackhi_pd(xy, xy)),
+            );
+            let xy = _mm256_add_pd(xy, _mm256_mul_pd(_mm256_add_pd(lx, vxy), k.dt));
+            _mm_store_pd(b, _mm256_castpd256_pd128(xy));
+            _mm_store_pd(b.add(8), _mm256_extractf128_pd::<1>(xy));
+            let w = _mm_loadh_pd(_mm_load_sd(b.add(4)), b.add(12));
+            let r = _mm_loadu_pd(rot);
+            let w = _mm_mul_pd(_mm_add_pd(w, _mm_set1_pd(k.spin)), _mm_set1_pd(k.dts));
+            _mm_storeu_pd(rot, _mm_add_pd(r, w));
+            xy
+        }
+    }
+
     struct MotionConsts {
         dt: __m256d,
         hdt: __m256d,
@@ -710,6 +740,8 @@ mod simd {
         keep3: __m256d,
         lc0: __m128d,
         lc1: __m128d,
+        lc0w: __m256d,
+        lc1w: __m256d,
         dt2: __m128d,
         spin: f64,
         dts: f64,
@@ -737,6 +769,8 @@ mod simd {
             keep3: _mm256_castsi256_pd(_mm256_setr_epi64x(-1, -1, -1, 0)),
             lc0: _mm_setr_pd(m.l[0], m.l[2]),
             lc1: _mm_setr_pd(m.l[1], m.l[3]),
+            lc0w: _mm256_setr_pd(m.l[0], m.l[2], m.l[0], m.l[2]),
+            lc1w: _mm256_setr_pd(m.l[1], m.l[3], m.l[1], m.l[3]),
             dt2: _mm_set1_pd(dt),
             spin: m.spin,
             dts: dt,
@@ -752,21 +786,52 @@ mod simd {
                 unsafe { kick_disk(bp.add(8 * i), fp.add(4 * i), k) };
             }
         };
+        kick_all(bp, fp, n, &k);
+        // The positions two disks at a time (the last one alone when n is odd).
+        let pairs = n / 2;
         match reference {
             None => {
-                kick_all(bp, fp, n, &k);
-                for i in 0..n {
-                    // SAFETY: i < n ≤ rot.len() (asserted).
-                    unsafe { drift_disk(bp.add(8 * i), rp.add(i), &k) };
+                for i in 0..pairs {
+                    // SAFETY: 2i + 1 < n ≤ rot.len() (asserted).
+                    unsafe { drift_two(bp.add(16 * i), rp.add(2 * i), &k) };
+                }
+                if n % 2 == 1 {
+                    // SAFETY: n − 1 < n ≤ rot.len() (asserted).
+                    unsafe { drift_disk(bp.add(8 * (n - 1)), rp.add(n - 1), &k) };
                 }
                 0.0
             }
             Some((f, x0)) => {
                 assert!(x0.len() >= n);
                 let (fc0, fc1) = (_mm_setr_pd(f[0], f[2]), _mm_setr_pd(f[1], f[3]));
-                kick_all(bp, fp, n, &k);
-                let mut max2 = _mm_setzero_pd();
-                for i in 0..n {
+                let (fc0w, fc1w) = (
+                    _mm256_setr_pd(f[0], f[2], f[0], f[2]),
+                    _mm256_setr_pd(f[1], f[3], f[1], f[3]),
+                );
+                // |x − F x_ref|² of disk 2i in lane 0, of 2i + 1 in lane 2 (lanes
+                // 1, 3 are scratch). The maximum of the values that are not NaN
+                // does not depend on the order they come in (vmaxpd keeps the
+                // running maximum where the new value is NaN, as f64::max).
+                let mut m2 = _mm256_setzero_pd();
+                for i in 0..pairs {
+                    // SAFETY: 2i + 1 < n ≤ rot.len(), x0.len() (asserted).
+                    unsafe {
+                        let xy = drift_two(bp.add(16 * i), rp.add(2 * i), &k);
+                        let r = _mm256_loadu_pd(x0.as_ptr().add(2 * i) as *const f64);
+                        let fx = _mm256_add_pd(
+                            _mm256_mul_pd(fc0w, _mm256_movedup_pd(r)),
+                            _mm256_mul_pd(fc1w, _mm256_unpackhi_pd(r, r)),
+                        );
+                        let d = _mm256_sub_pd(xy, fx);
+                        let sq = _mm256_mul_pd(d, d);
+                        let s = _mm256_add_pd(sq, _mm256_unpackhi_pd(sq, sq));
+                        m2 = _mm256_max_pd(s, m2);
+                    }
+                }
+                let mut max2 =
+                    _mm_max_sd(_mm256_extractf128_pd::<1>(m2), _mm256_castpd256_pd128(m2));
+                if n % 2 == 1 {
+                    let i = n - 1;
                     // SAFETY: i < n ≤ rot.len(), x0.len() (asserted).
                     unsafe {
                         let xy = drift_disk(bp.add(8 * i), rp.add(i), &k);
