@@ -661,22 +661,23 @@ mod simd {
         // SAFETY: `b` points at an aligned `Body` and `f` at its force row
         // (the caller checks the bounds).
         unsafe {
-            let p = _mm256_load_pd(b);
-            let q = _mm256_load_pd(b.add(4));
-            // (1/m, 1/m, 1/I, ·), lane 3 masked off below.
-            let im = _mm256_permute4x64_pd::<0b11_11_10_10>(q);
+            // (1/m, 1/m, 1/I, 1/I) from two broadcasts (loads, no shuffle);
+            // lane 3 is masked off below.
+            let im = _mm256_blend_pd::<0b1100>(
+                _mm256_broadcast_sd(&*b.add(6)),
+                _mm256_broadcast_sd(&*b.add(7)),
+            );
             let a = _mm256_and_pd(_mm256_mul_pd(_mm256_loadu_pd(f), im), k.keep3);
-            // (vx, vy, w, r): r gains 0·dt and stays.
-            let v = _mm256_permute2f128_pd::<0x21>(p, q);
+            // (vx, vy, w, r), one load within the body's cache line: r gains
+            // 0·dt and stays.
+            let v = _mm256_loadu_pd(b.add(2));
             let s = _mm256_mul_pd(a, _mm256_add_pd(v, _mm256_mul_pd(k.hdt, a)));
             let neg = _mm256_cmp_pd::<_CMP_LT_OQ>(s, k.zero);
             let pos = _mm256_cmp_pd::<_CMP_GT_OQ>(s, k.zero);
             let fac = _mm256_blendv_pd(_mm256_blendv_pd(k.one, k.f_neg, neg), k.f_pos, pos);
             let a = _mm256_mul_pd(a, fac);
             let v = _mm256_add_pd(v, _mm256_mul_pd(a, k.dt));
-            // (vx, vy) and (w, r) stored as halves.
-            _mm_store_pd(b.add(2), _mm256_castpd256_pd128(v));
-            _mm_store_pd(b.add(4), _mm256_extractf128_pd::<1>(v));
+            _mm256_storeu_pd(b.add(2), v);
         }
     }
 
