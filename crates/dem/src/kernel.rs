@@ -437,6 +437,10 @@ mod simd {
         );
         // (A max, not `all`, so that the check vectorises.)
         let top = pairs.i.iter().chain(pairs.j).fold(0u32, |a, &x| a.max(x));
+        // The read-only arrays as locals (shared borrows that outlive the
+        // reborrows of `pairs` below), so that their bases stay in registers.
+        let (pi, pj, pk) = (pairs.i, pairs.j, pairs.k);
+        let (kn_a, kt_a, an_a, at_a) = (pairs.kn, pairs.kt, pairs.an, pairs.at);
         assert!(
             np == 0 || (top as usize) < n,
             "pair indices within the bodies"
@@ -468,12 +472,12 @@ mod simd {
                 // SAFETY: p + 3 < np, every array has np entries (asserted),
                 // every pair index is < n (asserted), o + 3 < BLOCK.
                 unsafe {
-                    let ii = [0, 1, 2, 3].map(|q| *pairs.i.get_unchecked(p + q) as usize);
-                    let jj = [0, 1, 2, 3].map(|q| *pairs.j.get_unchecked(p + q) as usize);
+                    let ii = [0, 1, 2, 3].map(|q| *pi.get_unchecked(p + q) as usize);
+                    let jj = [0, 1, 2, 3].map(|q| *pj.get_unchecked(p + q) as usize);
                     let [xi, yi, vxi, vyi, wi, ri] = gather4(bp, ii);
                     let [xj, yj, vxj, vyj, wj, rj] = gather4(bp, jj);
                     let kv = _mm256_permutevar8x32_epi32(
-                        _mm256_loadu_si256(pairs.k.as_ptr().add(p) as *const __m256i),
+                        _mm256_loadu_si256(pk.as_ptr().add(p) as *const __m256i),
                         kperm,
                     );
                     let kx = _mm256_cvtepi32_pd(_mm256_castsi256_si128(kv));
@@ -514,6 +518,11 @@ mod simd {
             // Phase 2: the law, per group of four, and the scatter of its
             // forces (a group with a rare pair is redone by the portable
             // path there, so forces still reach `acc` in pair order).
+            // The mutable arrays as raw pointers, taken again after each use
+            // of `pairs` by the portable path.
+            let mut fsp = pairs.fsv.as_mut_ptr();
+            let mut fnp = pairs.fnv.as_mut_ptr();
+            let mut stp = pairs.state.as_ptr() as *const u8;
             let mut p = base;
             while p < end {
                 let o = p - base;
@@ -525,11 +534,11 @@ mod simd {
                     let (wi, wj, ri, rj) =
                         (lb(&block.wi), lb(&block.wj), lb(&block.ri), lb(&block.rj));
                     let ld = |a: &[f64]| _mm256_loadu_pd(a.as_ptr().add(p));
-                    let (kn, kt, an, at) = (ld(pairs.kn), ld(pairs.kt), ld(pairs.an), ld(pairs.at));
-                    let fs0 = ld(pairs.fsv);
-                    let fn0 = ld(pairs.fnv);
+                    let (kn, kt, an, at) = (ld(kn_a), ld(kt_a), ld(an_a), ld(at_a));
+                    let fs0 = _mm256_loadu_pd(fsp.add(p));
+                    let fn0 = _mm256_loadu_pd(fnp.add(p));
                     let st = _mm256_cvtepu8_epi64(_mm_cvtsi32_si128(
-                        (pairs.state.as_ptr().add(p) as *const i32).read_unaligned(),
+                        (stp.add(p) as *const i32).read_unaligned(),
                     ));
 
                     let d2 = _mm256_add_pd(_mm256_mul_pd(lx, lx), _mm256_mul_pd(ly, ly));
@@ -597,14 +606,8 @@ mod simd {
                         // an accumulator is exact (a sum that starts at +0 is
                         // never −0).
                         let f_s = _mm256_blendv_pd(fric, trial, bonded);
-                        _mm256_storeu_pd(
-                            pairs.fsv.as_mut_ptr().add(p),
-                            _mm256_blendv_pd(f_s, fs0, open),
-                        );
-                        _mm256_storeu_pd(
-                            pairs.fnv.as_mut_ptr().add(p),
-                            _mm256_blendv_pd(f_n, fn0, open),
-                        );
+                        _mm256_storeu_pd(fsp.add(p), _mm256_blendv_pd(f_s, fs0, open));
+                        _mm256_storeu_pd(fnp.add(p), _mm256_blendv_pd(f_n, fn0, open));
                         let (f_n, f_s) = (_mm256_andnot_pd(open, f_n), _mm256_andnot_pd(open, f_s));
                         // Force on j: F_n n + F_s t with t = (−n_y, n_x).
                         let fx = _mm256_sub_pd(_mm256_mul_pd(f_n, nx), _mm256_mul_pd(f_s, ny));
@@ -634,13 +637,16 @@ mod simd {
                     let (t, s) = portable_range(block, body, acc, pairs, h, c, p, p + 4);
                     tension += t;
                     shear += s;
+                    fsp = pairs.fsv.as_mut_ptr();
+                    fnp = pairs.fnv.as_mut_ptr();
+                    stp = pairs.state.as_ptr() as *const u8;
                 } else {
                     // Scatter. SAFETY: indices < n ≤ acc.len() (asserted above).
                     unsafe {
                         for (q, r) in rows.into_iter().enumerate() {
-                            let ci = ap.add(4 * *pairs.i.get_unchecked(p + q) as usize);
+                            let ci = ap.add(4 * *pi.get_unchecked(p + q) as usize);
                             _mm256_storeu_pd(ci, _mm256_sub_pd(_mm256_loadu_pd(ci), r));
-                            let cj = ap.add(4 * *pairs.j.get_unchecked(p + q) as usize);
+                            let cj = ap.add(4 * *pj.get_unchecked(p + q) as usize);
                             let g = _mm256_permute4x64_pd::<0b11_11_01_00>(r);
                             _mm256_storeu_pd(cj, _mm256_add_pd(_mm256_loadu_pd(cj), g));
                         }
