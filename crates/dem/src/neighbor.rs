@@ -182,12 +182,20 @@ impl Verlet {
             let ri = parts.radius[i];
             for oy in -1i64..=1 {
                 for ox in -1i64..=1 {
-                    let gx = bx as i64 + ox;
-                    let gy = by as i64 + oy;
-                    let kx = gx.div_euclid(nb[0] as i64) as i32;
-                    let ky = gy.div_euclid(nb[1] as i64) as i32;
-                    let b = gy.rem_euclid(nb[1] as i64) as usize * nb[0]
-                        + gx.rem_euclid(nb[0] as i64) as usize;
+                    // The neighbour bin and its image: g ∈ [−1, nb], so the
+                    // Euclidean quotient is −1, 0 or 1 (no integer division).
+                    let wrap_bin = |g: i64, nb: usize| -> (i32, usize) {
+                        if g < 0 {
+                            (-1, (g + nb as i64) as usize)
+                        } else if g >= nb as i64 {
+                            (1, (g - nb as i64) as usize)
+                        } else {
+                            (0, g as usize)
+                        }
+                    };
+                    let (kx, gx) = wrap_bin(bx as i64 + ox, nb[0]);
+                    let (ky, gy) = wrap_bin(by as i64 + oy, nb[1]);
+                    let b = gy * nb[0] + gx;
                     let k = [kx, ky];
                     let sh = cell.shift(k);
                     for &j in &members[start[b]..start[b + 1]] {
