@@ -12,8 +12,10 @@
 use crate::contacts::PairState;
 use crate::laws::{BondedLinear, ContactLaw, Event, Kinematics, PairForce};
 
-/// Pairs per block: the block's scratch (≈ 20 arrays) stays in L1.
-pub const BLOCK: usize = 128;
+/// Pairs per block: the block's scratch (≈ 20 arrays) stays in L1. 32
+/// measured best for the AVX2 pass on the reference cell (32 and 96 ahead
+/// of 64, 128 and 256).
+pub const BLOCK: usize = 32;
 
 /// Kinematics of one disk packed for the force pass (one cache line).
 #[derive(Debug, Clone, Copy, Default)]
