@@ -360,11 +360,13 @@ pub(crate) struct Motion {
 /// with AVX2, one disk per iteration. With `reference` = (F row-major, the
 /// positions at the last build) it also returns max |x − F x_ref|² over the
 /// new positions (the disk part of the Verlet skin test); 0 otherwise.
+/// Leaves the first `body.len()` rows of `acc` zero (each is zeroed once
+/// read), ready for the next force pass.
 /// Only to be called when [`has_avx2`] is true.
 #[cfg(target_arch = "x86_64")]
 pub(crate) fn integrate_avx2(
     body: &mut [Body],
-    acc: &[[f64; 4]],
+    acc: &mut [[f64; 4]],
     rot: &mut [f64],
     m: &Motion,
     reference: Option<([f64; 4], &[[f64; 2]])>,
@@ -665,7 +667,7 @@ mod simd {
     /// The velocities of one disk of [`integrate`] (first loop): damped
     /// accelerations, then v ← v + a dt for (vx, vy) and w.
     #[inline(always)]
-    unsafe fn kick_disk(b: *mut f64, f: *const f64, k: &MotionConsts) {
+    unsafe fn kick_disk(b: *mut f64, f: *mut f64, k: &MotionConsts) {
         // SAFETY: `b` points at an aligned `Body` and `f` at its force row
         // (the caller checks the bounds).
         unsafe {
@@ -676,6 +678,8 @@ mod simd {
                 _mm256_broadcast_sd(&*b.add(7)),
             );
             let a = _mm256_and_pd(_mm256_mul_pd(_mm256_loadu_pd(f), im), k.keep3);
+            // The row is consumed: zero it for the next force pass.
+            _mm256_storeu_pd(f, k.zero);
             // (vx, vy, w, r), one load within the body's cache line: r gains
             // 0·dt and stays.
             let v = _mm256_loadu_pd(b.add(2));
@@ -760,7 +764,7 @@ mod simd {
     #[target_feature(enable = "avx2")]
     pub(super) unsafe fn integrate(
         body: &mut [Body],
-        acc: &[[f64; 4]],
+        acc: &mut [[f64; 4]],
         rot: &mut [f64],
         m: &Motion,
         reference: Option<([f64; 4], &[[f64; 2]])>,
@@ -785,11 +789,11 @@ mod simd {
             dts: dt,
         };
         let bp = body.as_mut_ptr() as *mut f64;
-        let (fp, rp) = (acc.as_ptr() as *const f64, rot.as_mut_ptr());
+        let (fp, rp) = (acc.as_mut_ptr() as *mut f64, rot.as_mut_ptr());
         // Two short loops (velocities, then positions and the skin test)
         // rather than one long one: each iteration's dependency chain is
         // shorter, so more disks are in flight.
-        let kick_all = |bp: *mut f64, fp: *const f64, n: usize, k: &MotionConsts| {
+        let kick_all = |bp: *mut f64, fp: *mut f64, n: usize, k: &MotionConsts| {
             for i in 0..n {
                 // SAFETY: i < n ≤ body.len(), acc.len() (asserted).
                 unsafe { kick_disk(bp.add(8 * i), fp.add(4 * i), k) };

@@ -378,6 +378,9 @@ pub struct Stepper {
     avx2: bool,
     /// Force (x, y) and torque per disk.
     acc: Vec<[f64; 4]>,
+    /// `acc` is all zeros (left so by the AVX2 integration), so the next
+    /// force pass need not clear it.
+    acc_zero: bool,
     /// Collect per-stage timings (off by default).
     pub timing: bool,
     /// Accumulated stage timings.
@@ -398,6 +401,7 @@ impl Stepper {
             block: Box::default(),
             avx2: kernel::has_avx2(),
             acc: Vec::new(),
+            acc_zero: false,
             timing: false,
             times: StageTimes::default(),
         }
@@ -500,8 +504,11 @@ impl Stepper {
 
     fn force_pass(&mut self, rve: &mut Rve) {
         let n = rve.parts.len();
-        self.acc.clear();
-        self.acc.resize(n, [0.0; 4]);
+        if !(self.acc_zero && self.acc.len() == n) {
+            self.acc.clear();
+            self.acc.resize(n, [0.0; 4]);
+        }
+        self.acc_zero = false;
         let h = rve.cell.h;
         let lg = rve.cell.vel_grad;
         let consts = kernel::Consts {
@@ -568,11 +575,12 @@ impl Stepper {
             let checked = reference.is_some();
             let max2 = kernel::integrate_avx2(
                 &mut self.body,
-                &self.acc,
+                &mut self.acc,
                 &mut rve.parts.rot,
                 &motion,
                 reference,
             );
+            self.acc_zero = self.acc.len() == n;
             return Some(match test {
                 Some(t) if checked => max2 >= t.lim2,
                 _ => true,
