@@ -12,8 +12,10 @@
 use crate::contacts::PairState;
 use crate::laws::{BondedLinear, ContactLaw, Event, Kinematics, PairForce};
 
-/// Pairs per block: the block's scratch (≈ 20 arrays) stays in L1.
-pub const BLOCK: usize = 128;
+/// Pairs per block: the block's scratch (≈ 20 arrays) stays in L1. 32
+/// measured best for the AVX2 pass on the reference cell (32 and 96 ahead
+/// of 64, 128 and 256).
+pub const BLOCK: usize = 32;
 
 /// Kinematics of one disk packed for the force pass (one cache line).
 #[derive(Debug, Clone, Copy, Default)]
@@ -57,10 +59,6 @@ pub(crate) struct Block {
     fnv: [f64; BLOCK],
     fsv: [f64; BLOCK],
     code: [u8; BLOCK],
-    /// AVX2 pass: per pair (F_x, F_y, torque on i, −torque on j).
-    rows: [[f64; 4]; BLOCK],
-    /// AVX2 pass: per group of four, whether the scalar law must redo it.
-    rare: [bool; BLOCK / 4],
 }
 
 impl Default for Block {
@@ -82,8 +80,6 @@ impl Default for Block {
             fnv: [0.0; BLOCK],
             fsv: [0.0; BLOCK],
             code: [0; BLOCK],
-            rows: [[0.0; 4]; BLOCK],
-            rare: [false; BLOCK / 4],
         }
     }
 }
@@ -364,11 +360,13 @@ pub(crate) struct Motion {
 /// with AVX2, one disk per iteration. With `reference` = (F row-major, the
 /// positions at the last build) it also returns max |x − F x_ref|² over the
 /// new positions (the disk part of the Verlet skin test); 0 otherwise.
+/// Leaves the first `body.len()` rows of `acc` zero (each is zeroed once
+/// read), ready for the next force pass.
 /// Only to be called when [`has_avx2`] is true.
 #[cfg(target_arch = "x86_64")]
 pub(crate) fn integrate_avx2(
     body: &mut [Body],
-    acc: &[[f64; 4]],
+    acc: &mut [[f64; 4]],
     rot: &mut [f64],
     m: &Motion,
     reference: Option<([f64; 4], &[[f64; 2]])>,
@@ -389,27 +387,6 @@ pub(crate) fn integrate_avx2(
 mod simd {
     use super::{Body, Consts, Motion, PairsMut, portable_range};
     use std::arch::x86_64::*;
-
-    /// `x.min(y)` as Rust defines it (the other operand if one is NaN), in
-    /// the form LLVM lowers it to on x86.
-    #[inline(always)]
-    unsafe fn min_num(x: __m256d, y: __m256d) -> __m256d {
-        // SAFETY: register-only AVX intrinsics; the caller enables AVX2.
-        unsafe {
-            let m = _mm256_min_pd(y, x);
-            _mm256_blendv_pd(m, y, _mm256_cmp_pd::<_CMP_UNORD_Q>(x, x))
-        }
-    }
-
-    /// `x.max(y)` as Rust defines it (see [`min_num`]).
-    #[inline(always)]
-    unsafe fn max_num(x: __m256d, y: __m256d) -> __m256d {
-        // SAFETY: as in `min_num`.
-        unsafe {
-            let m = _mm256_max_pd(y, x);
-            _mm256_blendv_pd(m, y, _mm256_cmp_pd::<_CMP_UNORD_Q>(x, x))
-        }
-    }
 
     /// Rows (x, y, vx, vy) of four bodies → the four fields over the bodies.
     #[inline(always)]
@@ -464,6 +441,10 @@ mod simd {
         );
         // (A max, not `all`, so that the check vectorises.)
         let top = pairs.i.iter().chain(pairs.j).fold(0u32, |a, &x| a.max(x));
+        // The read-only arrays as locals (shared borrows that outlive the
+        // reborrows of `pairs` below), so that their bases stay in registers.
+        let (pi, pj, pk) = (pairs.i, pairs.j, pairs.k);
+        let (kn_a, kt_a, an_a, at_a) = (pairs.kn, pairs.kt, pairs.an, pairs.at);
         assert!(
             np == 0 || (top as usize) < n,
             "pair indices within the bodies"
@@ -477,6 +458,7 @@ mod simd {
         let kperm = _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7);
         let open_code = _mm256_setzero_si256();
         let bonded_code = _mm256_set1_epi64x(crate::contacts::PairState::Bonded as i64);
+        let fric_code = _mm256_set1_epi64x(crate::contacts::PairState::Frictional as i64);
         let bp = body.as_ptr();
         let ap = acc.as_mut_ptr() as *mut f64;
         let (mut tension, mut shear) = (0u64, 0u64);
@@ -484,8 +466,8 @@ mod simd {
         let mut base = 0;
         while base < groups {
             let end = groups.min(base + super::BLOCK);
-            // Three short loops rather than one long one: each iteration's
-            // dependency chain stays short, so that more iterations are in
+            // Two loops rather than one long one: each iteration's
+            // dependency chain stays shorter, so that more iterations are in
             // flight (it matters most when a sibling hyperthread halves the
             // reorder buffer).
             // Phase 1: gather the block's branch vectors and velocities.
@@ -494,12 +476,12 @@ mod simd {
                 // SAFETY: p + 3 < np, every array has np entries (asserted),
                 // every pair index is < n (asserted), o + 3 < BLOCK.
                 unsafe {
-                    let ii = [0, 1, 2, 3].map(|q| *pairs.i.get_unchecked(p + q) as usize);
-                    let jj = [0, 1, 2, 3].map(|q| *pairs.j.get_unchecked(p + q) as usize);
+                    let ii = [0, 1, 2, 3].map(|q| *pi.get_unchecked(p + q) as usize);
+                    let jj = [0, 1, 2, 3].map(|q| *pj.get_unchecked(p + q) as usize);
                     let [xi, yi, vxi, vyi, wi, ri] = gather4(bp, ii);
                     let [xj, yj, vxj, vyj, wj, rj] = gather4(bp, jj);
                     let kv = _mm256_permutevar8x32_epi32(
-                        _mm256_loadu_si256(pairs.k.as_ptr().add(p) as *const __m256i),
+                        _mm256_loadu_si256(pk.as_ptr().add(p) as *const __m256i),
                         kperm,
                     );
                     let kx = _mm256_cvtepi32_pd(_mm256_castsi256_si128(kv));
@@ -537,23 +519,30 @@ mod simd {
                 }
                 p += 4;
             }
-            // Phase 2: the law, into per-pair force rows.
+            // Phase 2: the law, per group of four, and the scatter of its
+            // forces (a group with a rare pair is redone by the portable
+            // path there, so forces still reach `acc` in pair order).
+            // The mutable arrays as raw pointers, taken again after each use
+            // of `pairs` by the portable path.
+            let mut fsp = pairs.fsv.as_mut_ptr();
+            let mut fnp = pairs.fnv.as_mut_ptr();
+            let mut stp = pairs.state.as_ptr() as *const u8;
             let mut p = base;
             while p < end {
                 let o = p - base;
                 // SAFETY: as in phase 1.
-                let rare = unsafe {
+                let (rare, rows) = unsafe {
                     let lb = |a: &[f64; super::BLOCK]| _mm256_loadu_pd(a.as_ptr().add(o));
                     let (lx, ly, dvx, dvy) =
                         (lb(&block.lx), lb(&block.ly), lb(&block.dvx), lb(&block.dvy));
                     let (wi, wj, ri, rj) =
                         (lb(&block.wi), lb(&block.wj), lb(&block.ri), lb(&block.rj));
                     let ld = |a: &[f64]| _mm256_loadu_pd(a.as_ptr().add(p));
-                    let (kn, kt, an, at) = (ld(pairs.kn), ld(pairs.kt), ld(pairs.an), ld(pairs.at));
-                    let fs0 = ld(pairs.fsv);
-                    let fn0 = ld(pairs.fnv);
+                    let (kn, kt, an, at) = (ld(kn_a), ld(kt_a), ld(an_a), ld(at_a));
+                    let fs0 = _mm256_loadu_pd(fsp.add(p));
+                    let fn0 = _mm256_loadu_pd(fnp.add(p));
                     let st = _mm256_cvtepu8_epi64(_mm_cvtsi32_si128(
-                        (pairs.state.as_ptr().add(p) as *const i32).read_unaligned(),
+                        (stp.add(p) as *const i32).read_unaligned(),
                     ));
 
                     let d2 = _mm256_add_pd(_mm256_mul_pd(lx, lx), _mm256_mul_pd(ly, ly));
@@ -576,10 +565,10 @@ mod simd {
                     );
                     let vt = _mm256_sub_pd(
                         _mm256_sub_pd(
-                            _mm256_add_pd(
-                                _mm256_mul_pd(_mm256_xor_pd(ny, sign), vx),
-                                _mm256_mul_pd(nx, vy),
-                            ),
+                            // −n_y v_x + n_x v_y, as n_x v_y − n_y v_x: the same
+                            // bits (b + (−c) is b − c, and −(n_y v_x) rounds as
+                            // n_y v_x).
+                            _mm256_sub_pd(_mm256_mul_pd(nx, vy), _mm256_mul_pd(ny, vx)),
                             _mm256_mul_pd(aj, wj),
                         ),
                         _mm256_mul_pd(ai, wi),
@@ -588,15 +577,18 @@ mod simd {
                     let f_n = _mm256_mul_pd(kn, delta);
                     let trial = _mm256_sub_pd(fs0, _mm256_mul_pd(kt, dut));
                     let fmax = _mm256_mul_pd(f_n, tan_phi);
-                    let fric = max_num(min_num(trial, fmax), _mm256_xor_pd(fmax, sign));
-                    let limit = max_num(_mm256_add_pd(at, _mm256_mul_pd(f_n, tan_phi)), zero);
+                    // `trial.min(fmax).max(-fmax)` and `(at + f_n tan φ).max(0)`
+                    // as plain min/max: they agree with Rust's min/max
+                    // unless an operand is NaN, and a group with a NaN there
+                    // goes to the scalar law (`nan` below; a NaN limit fails
+                    // `bond_ok`).
+                    let fric = _mm256_max_pd(_mm256_xor_pd(fmax, sign), _mm256_min_pd(fmax, trial));
+                    let limit = _mm256_max_pd(zero, _mm256_add_pd(at, _mm256_mul_pd(f_n, tan_phi)));
+                    let nan = _mm256_cmp_pd::<_CMP_UNORD_Q>(trial, fmax);
 
                     let open = _mm256_castsi256_pd(_mm256_cmpeq_epi64(st, open_code));
                     let bonded = _mm256_castsi256_pd(_mm256_cmpeq_epi64(st, bonded_code));
-                    let fric_st = _mm256_andnot_pd(
-                        _mm256_or_pd(open, bonded),
-                        _mm256_castsi256_pd(_mm256_set1_epi64x(-1)),
-                    );
+                    let fric_st = _mm256_castsi256_pd(_mm256_cmpeq_epi64(st, fric_code));
                     let apart = _mm256_cmp_pd::<_CMP_GE_OQ>(d2, _mm256_mul_pd(rs, rs));
                     let bond_ok = _mm256_and_pd(
                         _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_xor_pd(f_n, sign), an),
@@ -608,30 +600,24 @@ mod simd {
                             _mm256_andnot_pd(apart, open),
                             _mm256_andnot_pd(bond_ok, bonded),
                         ),
-                        _mm256_and_pd(fric_st, gone),
+                        _mm256_or_pd(_mm256_and_pd(fric_st, gone), nan),
                     );
                     let rare = _mm256_movemask_pd(rare);
                     if rare == 0 {
-                        let force = _mm256_or_pd(
-                            _mm256_and_pd(bonded, bond_ok),
-                            _mm256_andnot_pd(gone, fric_st),
-                        );
+                        // Without a rare pair, every pair not open has a force
+                        // (an intact bond or a contact that stays) and an open
+                        // one none: its force is masked to ±0, and adding ±0 to
+                        // an accumulator is exact (a sum that starts at +0 is
+                        // never −0).
                         let f_s = _mm256_blendv_pd(fric, trial, bonded);
-                        _mm256_storeu_pd(
-                            pairs.fsv.as_mut_ptr().add(p),
-                            _mm256_blendv_pd(fs0, f_s, force),
-                        );
-                        _mm256_storeu_pd(
-                            pairs.fnv.as_mut_ptr().add(p),
-                            _mm256_blendv_pd(fn0, f_n, force),
-                        );
+                        _mm256_storeu_pd(fsp.add(p), _mm256_blendv_pd(f_s, fs0, open));
+                        _mm256_storeu_pd(fnp.add(p), _mm256_blendv_pd(f_n, fn0, open));
+                        let (f_n, f_s) = (_mm256_andnot_pd(open, f_n), _mm256_andnot_pd(open, f_s));
                         // Force on j: F_n n + F_s t with t = (−n_y, n_x).
                         let fx = _mm256_sub_pd(_mm256_mul_pd(f_n, nx), _mm256_mul_pd(f_s, ny));
                         let fy = _mm256_add_pd(_mm256_mul_pd(f_n, ny), _mm256_mul_pd(f_s, nx));
                         let ti = _mm256_mul_pd(ai, f_s);
                         let tjn = _mm256_xor_pd(_mm256_mul_pd(aj, f_s), sign);
-                        let (fx, fy) = (_mm256_and_pd(fx, force), _mm256_and_pd(fy, force));
-                        let (ti, tjn) = (_mm256_and_pd(ti, force), _mm256_and_pd(tjn, force));
                         // Per pair (fx, fy, ti, −tj): i loses (fx, fy, ti), j gains (fx, fy, −tj).
                         let u0 = _mm256_unpacklo_pd(fx, fy);
                         let u1 = _mm256_unpackhi_pd(fx, fy);
@@ -643,34 +629,28 @@ mod simd {
                             _mm256_permute2f128_pd::<0x31>(u0, u2),
                             _mm256_permute2f128_pd::<0x31>(u1, u3),
                         ];
-                        let out = block.rows.as_mut_ptr().add(o) as *mut f64;
-                        for (q, r) in rows.iter().enumerate() {
-                            _mm256_storeu_pd(out.add(4 * q), *r);
-                        }
+                        (rare, rows)
+                    } else {
+                        (rare, [zero; 4])
                     }
-                    rare
                 };
-                block.rare[o / 4] = rare != 0;
-                p += 4;
-            }
-            // Phase 3: scatter in pair order; a group with a rare pair is
-            // redone by the portable path.
-            let mut p = base;
-            while p < end {
-                if block.rare[(p - base) / 4] {
+                if rare != 0 {
+                    // Redone by the portable path, in pair order (the groups
+                    // before are scattered already; it reuses only the block
+                    // scratch of the groups done).
                     let (t, s) = portable_range(block, body, acc, pairs, h, c, p, p + 4);
                     tension += t;
                     shear += s;
+                    fsp = pairs.fsv.as_mut_ptr();
+                    fnp = pairs.fnv.as_mut_ptr();
+                    stp = pairs.state.as_ptr() as *const u8;
                 } else {
-                    // SAFETY: indices < n ≤ acc.len() (asserted above); the
-                    // rows p − base .. +4 were written in phase 2.
+                    // Scatter. SAFETY: indices < n ≤ acc.len() (asserted above).
                     unsafe {
-                        let rows = block.rows.as_ptr().add(p - base) as *const f64;
-                        for q in 0..4 {
-                            let r = _mm256_loadu_pd(rows.add(4 * q));
-                            let ci = ap.add(4 * *pairs.i.get_unchecked(p + q) as usize);
+                        for (q, r) in rows.into_iter().enumerate() {
+                            let ci = ap.add(4 * *pi.get_unchecked(p + q) as usize);
                             _mm256_storeu_pd(ci, _mm256_sub_pd(_mm256_loadu_pd(ci), r));
-                            let cj = ap.add(4 * *pairs.j.get_unchecked(p + q) as usize);
+                            let cj = ap.add(4 * *pj.get_unchecked(p + q) as usize);
                             let g = _mm256_permute4x64_pd::<0b11_11_01_00>(r);
                             _mm256_storeu_pd(cj, _mm256_add_pd(_mm256_loadu_pd(cj), g));
                         }
@@ -684,39 +664,81 @@ mod simd {
         (tension + t, shear + s)
     }
 
-    /// One disk of [`integrate`]: returns the new (x, y).
+    /// The velocities of one disk of [`integrate`] (first loop): damped
+    /// accelerations, then v ← v + a dt for (vx, vy) and w.
     #[inline(always)]
-    unsafe fn move_disk(b: *mut f64, f: *const f64, rot: *mut f64, k: &MotionConsts) -> __m128d {
-        // SAFETY: `b` points at an aligned `Body`, `f` at its force row and
-        // `rot` at its rotation (the caller checks the bounds).
+    unsafe fn kick_disk(b: *mut f64, f: *mut f64, k: &MotionConsts) {
+        // SAFETY: `b` points at an aligned `Body` and `f` at its force row
+        // (the caller checks the bounds).
         unsafe {
-            let p = _mm256_load_pd(b);
-            let q = _mm256_load_pd(b.add(4));
-            // (1/m, 1/m, 1/I, ·), lane 3 masked off below.
-            let im = _mm256_permute4x64_pd::<0b11_11_10_10>(q);
+            // (1/m, 1/m, 1/I, 1/I) from two broadcasts (loads, no shuffle);
+            // lane 3 is masked off below.
+            let im = _mm256_blend_pd::<0b1100>(
+                _mm256_broadcast_sd(&*b.add(6)),
+                _mm256_broadcast_sd(&*b.add(7)),
+            );
             let a = _mm256_and_pd(_mm256_mul_pd(_mm256_loadu_pd(f), im), k.keep3);
-            // (vx, vy, w, r): r gains 0·dt and stays.
-            let v = _mm256_permute2f128_pd::<0x21>(p, q);
+            // The row is consumed: zero it for the next force pass.
+            _mm256_storeu_pd(f, k.zero);
+            // (vx, vy, w, r), one load within the body's cache line: r gains
+            // 0·dt and stays.
+            let v = _mm256_loadu_pd(b.add(2));
             let s = _mm256_mul_pd(a, _mm256_add_pd(v, _mm256_mul_pd(k.hdt, a)));
             let neg = _mm256_cmp_pd::<_CMP_LT_OQ>(s, k.zero);
             let pos = _mm256_cmp_pd::<_CMP_GT_OQ>(s, k.zero);
             let fac = _mm256_blendv_pd(_mm256_blendv_pd(k.one, k.f_neg, neg), k.f_pos, pos);
             let a = _mm256_mul_pd(a, fac);
             let v = _mm256_add_pd(v, _mm256_mul_pd(a, k.dt));
-            let xy = _mm256_castpd256_pd128(p);
-            let vxy = _mm256_castpd256_pd128(v);
+            _mm256_storeu_pd(b.add(2), v);
+        }
+    }
+
+    /// The position and rotation of one disk of [`integrate`] (second
+    /// loop, after [`kick_disk`]): returns the new (x, y).
+    #[inline(always)]
+    unsafe fn drift_disk(b: *mut f64, rot: *mut f64, k: &MotionConsts) -> __m128d {
+        // SAFETY: `b` points at an aligned `Body` and `rot` at its rotation
+        // (the caller checks the bounds).
+        unsafe {
+            let xy = _mm_load_pd(b);
+            let vxy = _mm_load_pd(b.add(2));
             let lx = _mm_add_pd(
                 _mm_mul_pd(k.lc0, _mm_movedup_pd(xy)),
                 _mm_mul_pd(k.lc1, _mm_unpackhi_pd(xy, xy)),
             );
             let xy = _mm_add_pd(xy, _mm_mul_pd(_mm_add_pd(lx, vxy), k.dt2));
-            _mm256_store_pd(
-                b,
-                _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(xy), vxy),
+            _mm_store_pd(b, xy);
+            *rot += (*b.add(4) + k.spin) * k.dts;
+            xy
+        }
+    }
+
+    /// [`drift_disk`] for two consecutive disks at once (`b` at the first
+    /// `Body`, `rot` at its rotation): the same operations, lane-wise;
+    /// returns (x₀, y₀, x₁, y₁).
+    #[inline(always)]
+    unsafe fn drift_two(b: *mut f64, rot: *mut f64, k: &MotionConsts) -> __m256d {
+        // SAFETY: `b` points at two consecutive aligned bodies and `rot` at
+        // their two rotations (the caller checks the bounds).
+        unsafe {
+            let two = |o: usize| {
+                _mm256_insertf128_pd::<1>(
+                    _mm256_castpd128_pd256(_mm_load_pd(b.add(o))),
+                    _mm_load_pd(b.add(8 + o)),
+                )
+            };
+            let (xy, vxy) = (two(0), two(2));
+            let lx = _mm256_add_pd(
+                _mm256_mul_pd(k.lc0w, _mm256_movedup_pd(xy)),
+                _mm256_mul_pd(k.lc1w, _mm256_unpackhi_pd(xy, xy)),
             );
-            _mm256_store_pd(b.add(4), _mm256_permute2f128_pd::<0x31>(v, q));
-            let w = _mm_cvtsd_f64(_mm256_extractf128_pd::<1>(v));
-            *rot += (w + k.spin) * k.dts;
+            let xy = _mm256_add_pd(xy, _mm256_mul_pd(_mm256_add_pd(lx, vxy), k.dt));
+            _mm_store_pd(b, _mm256_castpd256_pd128(xy));
+            _mm_store_pd(b.add(8), _mm256_extractf128_pd::<1>(xy));
+            let w = _mm_loadh_pd(_mm_load_sd(b.add(4)), b.add(12));
+            let r = _mm_loadu_pd(rot);
+            let w = _mm_mul_pd(_mm_add_pd(w, _mm_set1_pd(k.spin)), _mm_set1_pd(k.dts));
+            _mm_storeu_pd(rot, _mm_add_pd(r, w));
             xy
         }
     }
@@ -731,6 +753,8 @@ mod simd {
         keep3: __m256d,
         lc0: __m128d,
         lc1: __m128d,
+        lc0w: __m256d,
+        lc1w: __m256d,
         dt2: __m128d,
         spin: f64,
         dts: f64,
@@ -740,7 +764,7 @@ mod simd {
     #[target_feature(enable = "avx2")]
     pub(super) unsafe fn integrate(
         body: &mut [Body],
-        acc: &[[f64; 4]],
+        acc: &mut [[f64; 4]],
         rot: &mut [f64],
         m: &Motion,
         reference: Option<([f64; 4], &[[f64; 2]])>,
@@ -758,28 +782,72 @@ mod simd {
             keep3: _mm256_castsi256_pd(_mm256_setr_epi64x(-1, -1, -1, 0)),
             lc0: _mm_setr_pd(m.l[0], m.l[2]),
             lc1: _mm_setr_pd(m.l[1], m.l[3]),
+            lc0w: _mm256_setr_pd(m.l[0], m.l[2], m.l[0], m.l[2]),
+            lc1w: _mm256_setr_pd(m.l[1], m.l[3], m.l[1], m.l[3]),
             dt2: _mm_set1_pd(dt),
             spin: m.spin,
             dts: dt,
         };
         let bp = body.as_mut_ptr() as *mut f64;
-        let (fp, rp) = (acc.as_ptr() as *const f64, rot.as_mut_ptr());
+        let (fp, rp) = (acc.as_mut_ptr() as *mut f64, rot.as_mut_ptr());
+        // Two short loops (velocities, then positions and the skin test)
+        // rather than one long one: each iteration's dependency chain is
+        // shorter, so more disks are in flight.
+        let kick_all = |bp: *mut f64, fp: *mut f64, n: usize, k: &MotionConsts| {
+            for i in 0..n {
+                // SAFETY: i < n ≤ body.len(), acc.len() (asserted).
+                unsafe { kick_disk(bp.add(8 * i), fp.add(4 * i), k) };
+            }
+        };
+        kick_all(bp, fp, n, &k);
+        // The positions two disks at a time (the last one alone when n is odd).
+        let pairs = n / 2;
         match reference {
             None => {
-                for i in 0..n {
-                    // SAFETY: i < n ≤ acc.len(), rot.len() (asserted).
-                    unsafe { move_disk(bp.add(8 * i), fp.add(4 * i), rp.add(i), &k) };
+                for i in 0..pairs {
+                    // SAFETY: 2i + 1 < n ≤ rot.len() (asserted).
+                    unsafe { drift_two(bp.add(16 * i), rp.add(2 * i), &k) };
+                }
+                if n % 2 == 1 {
+                    // SAFETY: n − 1 < n ≤ rot.len() (asserted).
+                    unsafe { drift_disk(bp.add(8 * (n - 1)), rp.add(n - 1), &k) };
                 }
                 0.0
             }
             Some((f, x0)) => {
                 assert!(x0.len() >= n);
                 let (fc0, fc1) = (_mm_setr_pd(f[0], f[2]), _mm_setr_pd(f[1], f[3]));
-                let mut max2 = _mm_setzero_pd();
-                for i in 0..n {
-                    // SAFETY: i < n ≤ acc.len(), rot.len(), x0.len() (asserted).
+                let (fc0w, fc1w) = (
+                    _mm256_setr_pd(f[0], f[2], f[0], f[2]),
+                    _mm256_setr_pd(f[1], f[3], f[1], f[3]),
+                );
+                // |x − F x_ref|² of disk 2i in lane 0, of 2i + 1 in lane 2 (lanes
+                // 1, 3 are scratch). The maximum of the values that are not NaN
+                // does not depend on the order they come in (vmaxpd keeps the
+                // running maximum where the new value is NaN, as f64::max).
+                let mut m2 = _mm256_setzero_pd();
+                for i in 0..pairs {
+                    // SAFETY: 2i + 1 < n ≤ rot.len(), x0.len() (asserted).
                     unsafe {
-                        let xy = move_disk(bp.add(8 * i), fp.add(4 * i), rp.add(i), &k);
+                        let xy = drift_two(bp.add(16 * i), rp.add(2 * i), &k);
+                        let r = _mm256_loadu_pd(x0.as_ptr().add(2 * i) as *const f64);
+                        let fx = _mm256_add_pd(
+                            _mm256_mul_pd(fc0w, _mm256_movedup_pd(r)),
+                            _mm256_mul_pd(fc1w, _mm256_unpackhi_pd(r, r)),
+                        );
+                        let d = _mm256_sub_pd(xy, fx);
+                        let sq = _mm256_mul_pd(d, d);
+                        let s = _mm256_add_pd(sq, _mm256_unpackhi_pd(sq, sq));
+                        m2 = _mm256_max_pd(s, m2);
+                    }
+                }
+                let mut max2 =
+                    _mm_max_sd(_mm256_extractf128_pd::<1>(m2), _mm256_castpd256_pd128(m2));
+                if n % 2 == 1 {
+                    let i = n - 1;
+                    // SAFETY: i < n ≤ rot.len(), x0.len() (asserted).
+                    unsafe {
+                        let xy = drift_disk(bp.add(8 * i), rp.add(i), &k);
                         let r = _mm_loadu_pd(x0.as_ptr().add(i) as *const f64);
                         let fx = _mm_add_pd(
                             _mm_mul_pd(fc0, _mm_movedup_pd(r)),
