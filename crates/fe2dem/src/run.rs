@@ -433,24 +433,28 @@ fn run_in_pool(case: Case, opts: &RunOptions) -> anyhow::Result<RunSummary> {
         let counter = run.material.progress_counter();
         let n_cells = run.material.state().len().max(1) as u64;
         let start = counter.load(std::sync::atomic::Ordering::Relaxed);
-        let stop = std::sync::atomic::AtomicBool::new(false);
+        // The ticker waits on a channel, so that it ends as soon as the step
+        // does (a plain sleep kept every step waiting up to its period).
+        let (stop, ticks) = std::sync::mpsc::channel::<()>();
         let next = run.steps_done() + 1;
         let result = std::thread::scope(|sc| {
             let bar = bar.clone();
-            let (counter, stop) = (&counter, &stop);
+            let counter = &counter;
             sc.spawn(move || {
-                while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                let period = std::time::Duration::from_millis(200);
+                while let Err(std::sync::mpsc::RecvTimeoutError::Timeout) =
+                    ticks.recv_timeout(period)
+                {
                     let c = counter.load(std::sync::atomic::Ordering::Relaxed) - start;
                     bar.set_message(format!(
                         "load step {next}: Newton iteration {}, cells {}/{n_cells}",
                         c / n_cells + 1,
                         c % n_cells
                     ));
-                    std::thread::sleep(std::time::Duration::from_millis(200));
                 }
             });
             let r = run.step();
-            stop.store(true, std::sync::atomic::Ordering::Relaxed);
+            drop(stop);
             r
         });
         let row = match result {

@@ -853,10 +853,6 @@ impl Solver {
                 }
                 Err(Attempt::Retry(reason, rows)) => {
                     report.iterations += rows.len();
-                    report.cuts += 1;
-                    tracing::warn!(
-                        "load step {step}: sub-step [{s:.6}, {to:.6}] abandoned: {reason}"
-                    );
                     let at_smallest = level as usize >= self.settings.max_cuts;
                     if at_smallest
                         && self.settings.accept_unconverged
@@ -875,6 +871,10 @@ impl Solver {
                         s = to;
                         continue;
                     }
+                    tracing::warn!(
+                        "load step {step}: sub-step [{s:.6}, {to:.6}] abandoned: {reason}"
+                    );
+                    report.cuts += 1;
                     report.failures.push(FailedAttempt {
                         from: s,
                         to,
