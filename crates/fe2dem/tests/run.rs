@@ -81,6 +81,21 @@ fn run(case: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
 }
 
 /// Files a rerun must reproduce byte for byte (no wall time in them).
+/// `fe2dem run` on the one-step small case with `from` replaced by `to`.
+fn run_edited(tag: &str, from: &str, to: &str) -> std::process::Output {
+    let d = tmpdir(tag);
+    let case = small_case(&d, 1);
+    let text = std::fs::read_to_string(&case).unwrap().replace(from, to);
+    std::fs::write(&case, text).unwrap();
+    bin()
+        .arg("run")
+        .arg(&case)
+        .arg("--out")
+        .arg(d.join("o"))
+        .output()
+        .unwrap()
+}
+
 fn compared_files(out: &Path) -> Vec<PathBuf> {
     let mut v = vec![out.join("global.csv"), out.join("fields.pvd")];
     for sub in ["gauss", "history", "fields"] {
@@ -147,19 +162,7 @@ fn thread_count_does_not_change_a_bit() {
 
 #[test]
 fn case_typo_names_key_and_line() {
-    let d = tmpdir("typo");
-    let case = small_case(&d, 1);
-    let text = std::fs::read_to_string(&case)
-        .unwrap()
-        .replace("confining_pressure", "confinig_pressure");
-    std::fs::write(&case, text).unwrap();
-    let o = bin()
-        .arg("run")
-        .arg(&case)
-        .arg("--out")
-        .arg(d.join("o"))
-        .output()
-        .unwrap();
+    let o = run_edited("typo", "confining_pressure", "confinig_pressure");
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
@@ -170,19 +173,7 @@ fn case_typo_names_key_and_line() {
 
 #[test]
 fn impossible_parameter_is_exit_2() {
-    let d = tmpdir("param");
-    let case = small_case(&d, 1);
-    let text = std::fs::read_to_string(&case)
-        .unwrap()
-        .replace("nx = 1", "nx = 0");
-    std::fs::write(&case, text).unwrap();
-    let o = bin()
-        .arg("run")
-        .arg(&case)
-        .arg("--out")
-        .arg(d.join("o"))
-        .output()
-        .unwrap();
+    let o = run_edited("param", "nx = 1", "nx = 0");
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("nx") && err.contains("line 5"), "{err}");
