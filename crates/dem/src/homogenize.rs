@@ -70,6 +70,36 @@ pub fn tangent(rve: &Rve) -> Matrix4<f64> {
     out
 }
 
+/// The first-order geometric (σ-dependent) part of the change of the
+/// tension-positive stress under an affine ∇Δu = G, beside the stiffness
+/// part D : G: the contact frames turn by dθ = t·G n, the
+/// branches stretch to (I + G) l and the volume grows by tr G:
+/// −[sym((1/V) Σ (F_n dθ t − F_s dθ n) ⊗ l + f ⊗ G l) − σ tr G].
+///
+/// Neither cell tangent includes it ([`tangent`],
+/// [`crate::tangent::RelaxedTangent`]): it is O(|σ|/|D|), 0.3 % of the
+/// affine and about 2 % of the relaxed modulus of the reference cell, far
+/// below the tangents' own distance from the cell's dynamic response; it is
+/// not objective on its own (a rigid rotation turns σ) and has no major
+/// symmetry; and a consistent relaxed version would need the prestress
+/// stiffness of every contact inside K_ff. The verification tests add it to
+/// compare with finite differences of the stress.
+pub fn geometric_term(rve: &Rve, g: &Matrix2<f64>) -> Matrix2<f64> {
+    let mut m = Matrix2::zeros();
+    for p in rve.pairs.active() {
+        let (l, _) = rve.geometry(p);
+        let l = nalgebra::Vector2::new(l[0], l[1]);
+        let n = l / l.norm();
+        let t = nalgebra::Vector2::new(-n[1], n[0]);
+        let dtheta = t.dot(&(g * n));
+        let (f_n, f_s) = (rve.pairs.fn_[p], rve.pairs.fs[p]);
+        let f = f_n * n + f_s * t;
+        m += (f_n * dtheta * t - f_s * dtheta * n) * l.transpose() + f * (g * l).transpose();
+    }
+    let sym = 0.5 * (m + m.transpose()) / volume(rve);
+    -(sym - stress(rve) * g.trace())
+}
+
 /// Porosity (2D, area): 1 − Σ π r² / A.
 pub fn porosity(rve: &Rve) -> f64 {
     1.0 - rve.parts.solid_area() / rve.cell.area()

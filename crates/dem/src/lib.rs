@@ -22,6 +22,7 @@ pub mod packing;
 pub mod particles;
 pub mod prepare;
 pub mod rve;
+pub mod tangent;
 
 pub use cell::PeriodicCell;
 pub use contacts::{BondBreaks, PairState, Pairs};

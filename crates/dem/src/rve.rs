@@ -462,10 +462,16 @@ impl Stepper {
     /// Returns n.
     pub fn apply_increment(&mut self, rve: &mut Rve, grad_du: &Matrix2<f64>) -> u64 {
         let n = rve.increment_steps(grad_du);
+        self.apply_increment_over(rve, grad_du, n);
+        n
+    }
+
+    /// Apply ∇Δu over exactly `n` steps (at least 1) with L = ∇Δu/(n dt).
+    pub fn apply_increment_over(&mut self, rve: &mut Rve, grad_du: &Matrix2<f64>, n: u64) {
+        let n = n.max(1);
         rve.cell.vel_grad = grad_du / (n as f64 * rve.dt);
         self.run(rve, n);
         rve.cell.vel_grad = Matrix2::zeros();
-        n
     }
 
     /// Pack the disks' kinematics for the force pass and integration.

@@ -72,28 +72,6 @@ fn tangent_matches_affine_finite_difference() {
     assert!(worst > 0.1 * sigma.norm() / d_norm);
 }
 
-/// The first-order geometric part of the stress change under G, tension
-/// positive: with the stiffness part (D : G) removed, what is left of
-/// d[(1/V) Σ f ⊗ l] is Σ (F_n dθ t − F_s dθ n) ⊗ l (the contact frame turns
-/// by dθ = t·G n) + f ⊗ G l (the branch stretches), all over V, minus
-/// σ tr G (the volume grows), symmetrised and negated.
-fn geometric_term(rve: &Rve, g: &Matrix2<f64>) -> Matrix2<f64> {
-    let mut m = Matrix2::zeros();
-    for p in rve.pairs.active() {
-        let (l, _) = rve.geometry(p);
-        let l = nalgebra::Vector2::new(l[0], l[1]);
-        let n = l / l.norm();
-        let t = nalgebra::Vector2::new(-n[1], n[0]);
-        let dtheta = t.dot(&(g * n));
-        let (f_n, f_s) = (rve.pairs.fn_[p], rve.pairs.fs[p]);
-        let f = f_n * n + f_s * t;
-        m += (f_n * dtheta * t - f_s * dtheta * n) * l.transpose() + f * (g * l).transpose();
-    }
-    let v = homogenize::volume(rve);
-    let sym = 0.5 * (m + m.transpose()) / v;
-    -(sym - homogenize::stress(rve) * g.trace())
-}
-
 #[test]
 fn remainder_is_the_geometric_term() {
     // D : G plus the geometric term reproduces the central difference up to
@@ -114,7 +92,7 @@ fn remainder_is_the_geometric_term() {
         let m = moved(&rve, &(-h * g));
         let fd = -(homogenize::stress(&p) - homogenize::stress(&m)) / (2.0 * h);
         let lin = contract(&d, &g);
-        let full = lin + geometric_term(&rve, &g);
+        let full = lin + homogenize::geometric_term(&rve, &g);
         let gap = (fd - full).norm() / lin.norm();
         eprintln!("G = {g:?}: |FD − (D:G + geometric)| / |D:G| = {gap:.2e}");
         assert!(gap < 1e-7, "{gap}");

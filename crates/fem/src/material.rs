@@ -110,6 +110,12 @@ pub trait BatchMaterial {
 
     /// Accept the last evaluated trial state as committed.
     fn commit(&mut self);
+
+    /// A new attempt at a (sub-)step starts from the committed state: the
+    /// driver calls this before its first evaluation (also when it retries
+    /// a cut step). A material that fixes something per attempt (the DEM
+    /// cells' step count, a reused tangent) starts afresh. Default: nothing.
+    fn begin_attempt(&mut self) {}
 }
 
 /// Checks that the batch sizes agree.

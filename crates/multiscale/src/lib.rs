@@ -23,4 +23,7 @@ pub use driver::{BiaxialConfig, BiaxialRun, StepRow, run_biaxial};
 pub use error::MultiscaleError;
 pub use heterogeneity::{CorrelatedField, GaussianField, Heterogeneity, WeakPoints};
 pub use lattice_cell::{LatticeCell, lattice_cell};
-pub use material::{DebondTotals, DemMaterial, DemState, GaussPointOutput, WorkCounters};
+pub use material::{
+    CellOptions, CellTangent, DebondTotals, DemMaterial, DemState, GaussPointOutput, StepRule,
+    WorkCounters,
+};

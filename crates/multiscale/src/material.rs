@@ -11,8 +11,15 @@
 //!
 //! - σ = −σ_DEM, the homogenised Cauchy stress ([`homogenize::stress`],
 //!   compression positive) turned to the FEM's tension-positive convention;
-//! - D = [`homogenize::tangent`], the contact-stiffness (affine) tangent,
-//!   already given for tension-positive stress: dσ_ij = D\[(2i+j, 2k+l)\] dG_kl.
+//! - D, the cell tangent chosen by [`CellOptions::tangent`] (see
+//!   [`CellTangent`]; `docs/model.md`, "Cell tangents"), given for
+//!   tension-positive stress: dσ_ij = D\[(2i+j, 2k+l)\] dG_kl.
+//!
+//! The number of DEM steps per evaluation follows [`CellOptions::steps`]
+//! ([`StepRule`]): recomputed from every iterate's G, or fixed per cell for
+//! a whole sub-step attempt ([`BatchMaterial::begin_attempt`] and
+//! [`BatchMaterial::commit`] start a new one), so that neighbouring iterates
+//! are not one DEM step apart.
 //!
 //! An exactly zero G leaves the cell as committed (no DEM step, instead of
 //! the 2-step minimum): the solver's start-up evaluation at G = 0, and the
@@ -33,16 +40,151 @@
 use std::cell::RefCell;
 
 use dem::homogenize;
+use dem::tangent::{RelaxedTangent, SlidingRule, TangentCache};
 use dem::{BondBreaks, Rve, Stepper};
 use fem::material::check_batch;
 use fem::{BatchMaterial, MaterialError, MaterialResponse};
-use nalgebra::Matrix2;
+use nalgebra::{Matrix2, Matrix4};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 thread_local! {
     /// Per-thread DEM scratch; allocated once per worker thread.
     static STEPPER: RefCell<Stepper> = RefCell::new(Stepper::new());
+    /// Per-thread workspace of the relaxed tangent.
+    static RELAXED: RefCell<RelaxedTangent> = RefCell::new(RelaxedTangent::new());
+    /// Per-thread cell for the finite-difference probes.
+    static PROBE: RefCell<Option<Rve>> = const { RefCell::new(None) };
+}
+
+/// How the cells' tangent D is computed (`docs/model.md`, "Cell tangents").
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub enum CellTangent {
+    /// The affine contact-stiffness tangent ([`homogenize::tangent`]): every
+    /// force-carrying contact at k_n and k_t, no disk relaxes. An upper bound.
+    #[default]
+    Affine,
+    /// The quasi-static stiffness of the contact network with the disks'
+    /// fluctuations condensed out ([`RelaxedTangent`]).
+    Relaxed {
+        /// Tangential stiffness of sliding contacts.
+        sliding: SlidingRule,
+    },
+    /// (1 − weight)·relaxed + weight·affine: the cell's response over one
+    /// increment of a few hundred DEM steps is a transient, stiffer than the
+    /// quasi-static network.
+    Blend {
+        /// Tangential stiffness of sliding contacts in the relaxed part.
+        sliding: SlidingRule,
+        /// Weight of the affine tangent, in [0, 1].
+        weight: f64,
+    },
+    /// The finite difference of the cell's own response: three extra
+    /// evaluations at G + h E_k (E_k the unit symmetric directions; the skew
+    /// part follows from objectivity), h = `perturbation` · max|G_ij|, with
+    /// the same number of DEM steps as the evaluation itself. Computed at the
+    /// first evaluation of a sub-step attempt and reused by its later
+    /// iterations, or at every evaluation (`per_iteration`). At G = 0 (no
+    /// increment to scale by) the relaxed tangent stands in.
+    FiniteDifference {
+        /// h / max|G_ij|.
+        perturbation: f64,
+        /// Recompute at every evaluation instead of once per attempt.
+        per_iteration: bool,
+    },
+}
+
+/// How many DEM steps an evaluation takes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum StepRule {
+    /// n = max(⌊steps_per_strain · max|G_ij|⌋, 2) from every iterate's G: the
+    /// count jumps by one between neighbouring iterates.
+    #[default]
+    PerIteration,
+    /// n from the first evaluation of a sub-step attempt, kept for the
+    /// attempt's later iterations; re-fixed only where the per-iteration rule
+    /// would take more than twice as many steps (a cell whose increment has
+    /// grown that much would otherwise be strained too fast).
+    PerAttempt,
+}
+
+/// Settings of the cells' evaluation.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct CellOptions {
+    /// The tangent returned with the stress.
+    pub tangent: CellTangent,
+    /// The DEM step count rule.
+    pub steps: StepRule,
+}
+
+impl CellOptions {
+    /// Checks the parameters; the reason names the field.
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        match self.tangent {
+            CellTangent::Blend { weight, .. } if !(0.0..=1.0).contains(&weight) => {
+                Err(("blend_weight", format!("must be in [0, 1], found {weight}")))
+            }
+            CellTangent::FiniteDifference { perturbation, .. }
+                if !(perturbation.is_finite() && perturbation > 1e-6 && perturbation <= 1.0) =>
+            {
+                Err((
+                    "fd_perturbation",
+                    format!("must be in (1e-6, 1], found {perturbation}"),
+                ))
+            }
+            _ => Ok(()),
+        }
+    }
+}
+
+/// Per Gauss point scratch of the current sub-step attempt.
+#[derive(Debug, Default)]
+struct PointScratch {
+    /// DEM steps fixed for the attempt (0: not yet).
+    fixed_steps: u64,
+    /// Finite-difference tangent of the attempt.
+    fd: Option<Matrix4<f64>>,
+    /// Symbolic analysis of the relaxed tangent for this cell.
+    cache: TangentCache,
+    /// Extra cell evaluations of the last evaluation (FD probes).
+    extra: u64,
+    /// The relaxed tangent failed and the affine one stood in.
+    fallback: bool,
+}
+
+/// (σxx, σyy, σxy) of a tension-positive stress.
+fn voigt(s: &Matrix2<f64>) -> [f64; 3] {
+    [s[(0, 0)], s[(1, 1)], 0.5 * (s[(0, 1)] + s[(1, 0)])]
+}
+
+/// The 4×4 tangent of columns dσ/dE_k (E = (E_xx, E_yy, E_xy), E = sym G).
+fn tangent_from_columns(cols: &[[f64; 3]; 3]) -> Matrix4<f64> {
+    let v = [0usize, 2, 2, 1];
+    let col_factor = [1.0, 0.5, 0.5, 1.0];
+    let mut d = Matrix4::zeros();
+    for a in 0..4 {
+        for b in 0..4 {
+            d[(a, b)] = cols[v[b]][v[a]] * col_factor[b];
+        }
+    }
+    d
+}
+
+/// The relaxed tangent of `cell`, or the affine one (with `fallback` set)
+/// where the network cannot be factorised.
+fn relaxed_or_affine(
+    cell: &Rve,
+    sliding: SlidingRule,
+    cache: &mut TangentCache,
+    fallback: &mut bool,
+) -> Matrix4<f64> {
+    match RELAXED.with_borrow_mut(|r| r.compute(cell, sliding, cache)) {
+        Ok(d) => d,
+        Err(_) => {
+            *fallback = true;
+            homogenize::tangent(cell)
+        }
+    }
 }
 
 /// Symmetric part of a 2×2 matrix.
@@ -59,6 +201,13 @@ pub struct WorkCounters {
     pub dem_steps: u64,
     /// Commits (converged increments, sub-steps included).
     pub commits: u64,
+    /// Relaxed tangents that could not be factorised (the affine one stood in).
+    #[serde(default)]
+    pub tangent_fallbacks: u64,
+    /// Evaluations whose step count was re-fixed within an attempt
+    /// ([`StepRule::PerAttempt`]).
+    #[serde(default)]
+    pub step_refixes: u64,
 }
 
 /// The committed state of every Gauss point: everything a checkpoint of the
@@ -201,6 +350,10 @@ pub struct DemMaterial {
     trial_steps: Vec<u64>,
     /// Whether `trial` holds an evaluation not yet committed.
     trial_ready: bool,
+    /// Evaluation settings.
+    options: CellOptions,
+    /// Per-point scratch of the current attempt.
+    points: Vec<PointScratch>,
     /// Wall time spent in `evaluate` (s); not part of the state.
     eval_seconds: f64,
     /// Cells evaluated so far, counted as they finish (for a live progress
@@ -239,8 +392,28 @@ impl DemMaterial {
             trial_grad: vec![Matrix2::zeros(); n],
             trial_steps: vec![0; n],
             trial_ready: false,
+            options: CellOptions::default(),
+            points: (0..n).map(|_| PointScratch::default()).collect(),
             eval_seconds: 0.0,
             progress: Default::default(),
+        }
+    }
+
+    /// Sets how the cells are evaluated (tangent, step rule).
+    pub fn set_options(&mut self, options: CellOptions) {
+        self.options = options;
+        self.reset_attempt();
+    }
+
+    /// The evaluation settings.
+    pub fn options(&self) -> CellOptions {
+        self.options
+    }
+
+    fn reset_attempt(&mut self) {
+        for p in &mut self.points {
+            p.fixed_steps = 0;
+            p.fd = None;
         }
     }
 
@@ -378,29 +551,26 @@ impl BatchMaterial for DemMaterial {
         }
         let committed = &self.state.cells[..];
         let progress = &*self.progress;
+        let options = self.options;
         self.trial
             .par_iter_mut()
             .zip(self.trial_steps.par_iter_mut())
+            .zip(self.points.par_iter_mut())
             .zip(out.par_iter_mut())
             .enumerate()
-            .for_each(|(g, ((trial, steps), out))| {
-                trial.restore_from(&committed[g]);
-                *steps = if grad_du[g] == Matrix2::zeros() {
-                    0
-                } else {
-                    STEPPER.with_borrow_mut(|st| st.apply_increment(trial, &grad_du[g]))
-                };
-                *out = MaterialResponse {
-                    stress: -homogenize::stress(trial),
-                    tangent: homogenize::tangent(trial),
-                };
+            .for_each(|(g, (((trial, steps), point), out))| {
+                *out = evaluate_point(&committed[g], trial, &grad_du[g], options, point, steps);
                 progress.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             });
         self.trial_grad.copy_from_slice(grad_du);
         self.eval_seconds += t0.elapsed().as_secs_f64();
         let c = &mut self.state.counters;
-        c.cell_evaluations += n as u64;
+        c.cell_evaluations += n as u64 + self.points.iter().map(|p| p.extra).sum::<u64>();
         c.dem_steps += self.trial_steps.iter().sum::<u64>();
+        for p in &mut self.points {
+            c.tangent_fallbacks += p.fallback as u64;
+            p.fallback = false;
+        }
         if let Some((g, what)) = out
             .iter()
             .enumerate()
@@ -415,11 +585,16 @@ impl BatchMaterial for DemMaterial {
         Ok(())
     }
 
+    fn begin_attempt(&mut self) {
+        self.reset_attempt();
+    }
+
     fn commit(&mut self) {
         if !self.trial_ready {
             return;
         }
         self.trial_ready = false;
+        self.reset_attempt();
         std::mem::swap(&mut self.trial, &mut self.state.cells);
         let s = &mut self.state;
         for g in 0..s.cells.len() {
@@ -432,4 +607,98 @@ impl BatchMaterial for DemMaterial {
         }
         s.counters.commits += 1;
     }
+}
+
+/// One Gauss point's evaluation: restore, deform by G, homogenise, tangent.
+/// `steps` receives the DEM steps of the evaluation itself; the FD probes'
+/// count goes to `point.extra` as evaluations.
+fn evaluate_point(
+    committed: &Rve,
+    trial: &mut Rve,
+    grad: &Matrix2<f64>,
+    options: CellOptions,
+    point: &mut PointScratch,
+    steps: &mut u64,
+) -> MaterialResponse {
+    point.extra = 0;
+    trial.restore_from(committed);
+    let zero = *grad == Matrix2::zeros();
+    *steps = if zero {
+        0
+    } else {
+        let rule = trial.increment_steps(grad);
+        let n = match options.steps {
+            StepRule::PerIteration => rule,
+            StepRule::PerAttempt => {
+                if point.fixed_steps == 0 || rule > 2 * point.fixed_steps {
+                    point.fixed_steps = rule;
+                }
+                point.fixed_steps
+            }
+        };
+        STEPPER.with_borrow_mut(|st| st.apply_increment_over(trial, grad, n));
+        n
+    };
+    let stress = -homogenize::stress(trial);
+    let mut fallback = false;
+    let tangent = match options.tangent {
+        CellTangent::Affine => homogenize::tangent(trial),
+        CellTangent::Relaxed { sliding } => {
+            relaxed_or_affine(trial, sliding, &mut point.cache, &mut fallback)
+        }
+        CellTangent::Blend { sliding, weight } => {
+            let r = relaxed_or_affine(trial, sliding, &mut point.cache, &mut fallback);
+            r * (1.0 - weight) + homogenize::tangent(trial) * weight
+        }
+        CellTangent::FiniteDifference {
+            perturbation,
+            per_iteration,
+        } => {
+            if zero {
+                relaxed_or_affine(trial, SlidingRule::Free, &mut point.cache, &mut fallback)
+            } else if let (Some(d), false) = (point.fd, per_iteration) {
+                d
+            } else {
+                let d = finite_difference(committed, grad, &stress, perturbation, *steps);
+                point.extra = 3;
+                point.fd = Some(d);
+                d
+            }
+        }
+    };
+    point.fallback = fallback;
+    MaterialResponse { stress, tangent }
+}
+
+/// D from three forward differences of the cell's response at G + h E_k,
+/// each over `n` DEM steps from the committed state.
+fn finite_difference(
+    committed: &Rve,
+    grad: &Matrix2<f64>,
+    stress: &Matrix2<f64>,
+    perturbation: f64,
+    n: u64,
+) -> Matrix4<f64> {
+    let scale = grad.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    let h = perturbation * scale;
+    let base = voigt(stress);
+    let dirs = [
+        Matrix2::new(1.0, 0.0, 0.0, 0.0),
+        Matrix2::new(0.0, 0.0, 0.0, 1.0),
+        Matrix2::new(0.0, 1.0, 1.0, 0.0),
+    ];
+    let mut cols = [[0.0; 3]; 3];
+    PROBE.with_borrow_mut(|probe| {
+        let cell = probe.get_or_insert_with(|| committed.clone());
+        for (k, e) in dirs.iter().enumerate() {
+            cell.restore_from(committed);
+            let g = grad + e * h;
+            STEPPER.with_borrow_mut(|st| st.apply_increment_over(cell, &g, n));
+            let s = voigt(&-homogenize::stress(cell));
+            for r in 0..3 {
+                cols[k][r] = (s[r] - base[r]) / h;
+            }
+        }
+    });
+    tangent_from_columns(&cols)
 }

@@ -1,0 +1,531 @@
+//! Cell tangents: the stiffness of the cell's contact network, affine or
+//! relaxed (`docs/model.md`, "Cell tangents").
+//!
+//! Both relate the tension-positive stress rate to the displacement-gradient
+//! rate, dσ_ij = D\[(2i+j, 2k+l)\] dG_kl (4×4, a = 2i + j), and both leave out
+//! the geometric (σ-dependent) term (see [`crate::homogenize::geometric_term`]
+//! for why).
+//!
+//! - **Affine** ([`crate::homogenize::tangent`]): every disk follows the
+//!   mean deformation, every force-carrying contact counts at k_n and k_t.
+//!   An upper bound.
+//! - **Relaxed** ([`RelaxedTangent`]): the quasi-static stiffness of the
+//!   contact network with the disks' fluctuation dofs (x, y, θ per disk)
+//!   condensed out, D = (K_aa − K_af K_ff⁻¹ K_fa)/V. Per contact the relative
+//!   displacement of j's contact point with respect to i's is
+//!   Δ = E l + ũ_j − ũ_i − (a_i θ_i + a_j θ_j) t, a = r − δ/2 the lever arms
+//!   (they sum to |l|, so a rigid rotation of the cell with the disks turning
+//!   with it moves no contact), and the force on j changes by −K_c Δ with
+//!   K_c chosen by the contact's state at the end of the trial increment:
+//!   - bonded, or frictional and sticking (|F_s| < F_n tan φ): k_n n⊗n + k_t t⊗t;
+//!   - frictional and sliding (|F_s| = F_n tan φ): k_n n⊗n plus either nothing
+//!     tangentially ([`SlidingRule::Free`], symmetric) or the consistent
+//!     slider ±tan φ k_n t⊗n, which keeps the force on the Coulomb line
+//!     ([`SlidingRule::Coulomb`], unsymmetric);
+//!   - open: nothing.
+//!
+//!   The cell's rigid translation is fixed by a spring to ground on the disk
+//!   with most contacts (exact: a uniform fluctuation loads no contact), and
+//!   every fluctuation dof has a spring of [`REGULARISATION`]·k̄ to ground so
+//!   that rattlers and floating clusters leave K_ff non-singular; it changes
+//!   D by O(REGULARISATION/λ_min(K_ff)/k̄), measured < 1e-6 relative on the
+//!   reference cell. Symmetric rules factorise by sparse Cholesky, the
+//!   Coulomb slider by sparse LU (faer). The symbolic analysis is kept while
+//!   the cell's pair list is unchanged; the numeric workspace is reused, so
+//!   after the first call on a cell nothing is allocated unless its pair list
+//!   has changed.
+
+use crate::contacts::PairState;
+use crate::homogenize::volume;
+use crate::rve::Rve;
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::sparse::linalg::cholesky::{
+    SymbolicCholesky, SymmetricOrdering, factorize_symbolic_cholesky,
+};
+use faer::sparse::linalg::lu::{LuRef, NumericLu, SymbolicLu, factorize_symbolic_lu};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
+use faer::{Conj, MatMut, Par, Side};
+use nalgebra::{Matrix3, Matrix4};
+
+/// Spring to ground on every fluctuation dof, as a fraction of the mean
+/// contact stiffness k̄ (k̄ r̄² for rotations).
+pub const REGULARISATION: f64 = 1e-9;
+
+/// Relative margin of the Coulomb test: a frictional contact with
+/// |F_s| ≥ (1 − SLIDING_MARGIN) F_n tan φ is sliding (the law clamps it to
+/// the limit exactly; the margin only absorbs round-off).
+pub const SLIDING_MARGIN: f64 = 1e-9;
+
+/// Tangential stiffness of a sliding contact in the relaxed tangent.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub enum SlidingRule {
+    /// No tangential stiffness (symmetric: Cholesky).
+    #[default]
+    Free,
+    /// The consistent slider dF_s = ±tan φ dF_n (unsymmetric: LU).
+    Coulomb,
+}
+
+/// How a contact enters the relaxed tangent.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ContactStiffness {
+    /// Carries nothing.
+    None,
+    /// k_n n⊗n + k_t t⊗t.
+    Stick { kn: f64, kt: f64 },
+    /// k_n n⊗n + s tan φ k_n t⊗n (s = sign F_s; 0 for the free rule).
+    Slide { kn: f64, slope: f64 },
+}
+
+/// The stiffness rule of pair `p` of `rve` at its current state.
+pub fn contact_stiffness(rve: &Rve, p: usize, rule: SlidingRule) -> ContactStiffness {
+    let pr = &rve.pairs;
+    let (kn, kt) = (pr.kn[p], pr.kt[p]);
+    match pr.state[p] {
+        PairState::Open => ContactStiffness::None,
+        PairState::Bonded => ContactStiffness::Stick { kn, kt },
+        PairState::Frictional => {
+            let tan_phi = rve.material.tan_phi();
+            let (f_n, f_s) = (pr.fn_[p], pr.fs[p]);
+            let limit = f_n * tan_phi;
+            if f_s.abs() >= (1.0 - SLIDING_MARGIN) * limit {
+                let slope = match rule {
+                    SlidingRule::Free => 0.0,
+                    // F_s = s F_n tan φ on the line: dF_s = s tan φ dF_n.
+                    SlidingRule::Coulomb => f_s.signum() * tan_phi,
+                };
+                ContactStiffness::Slide { kn, slope }
+            } else {
+                ContactStiffness::Stick { kn, kt }
+            }
+        }
+    }
+}
+
+impl ContactStiffness {
+    /// K_c in the global frame (row-major 2×2) for normal n (t = n turned +90°):
+    /// −dF = K_c Δ.
+    fn matrix(self, n: [f64; 2]) -> [[f64; 2]; 2] {
+        let t = [-n[1], n[0]];
+        let mut k = [[0.0; 2]; 2];
+        let mut add = |c: f64, a: [f64; 2], b: [f64; 2]| {
+            for r in 0..2 {
+                for s in 0..2 {
+                    k[r][s] += c * a[r] * b[s];
+                }
+            }
+        };
+        match self {
+            ContactStiffness::None => {}
+            ContactStiffness::Stick { kn, kt } => {
+                add(kn, n, n);
+                add(kt, t, t);
+            }
+            ContactStiffness::Slide { kn, slope } => {
+                add(kn, n, n);
+                // dF_s = slope dF_n = −slope k_n Δ_n: the t row gains slope k_n n.
+                if slope != 0.0 {
+                    add(slope * kn, t, n);
+                }
+            }
+        }
+        k
+    }
+}
+
+/// Failure of the relaxed tangent.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TangentError {
+    /// The factorisation failed (a singular or indefinite network).
+    #[error("relaxed tangent: {0}")]
+    Factorisation(String),
+}
+
+/// Sparsity of K_ff for one pair list: 3 dofs per disk, a 3×3 block per
+/// disk pair that has a listed pair (open ones included, so that the pattern
+/// survives contacts that open and close between rebuilds).
+#[derive(Debug)]
+struct Pattern {
+    /// The pair list it was made for (disk indices), to tell when it is stale.
+    key_i: Vec<u32>,
+    key_j: Vec<u32>,
+    n_disks: usize,
+    symbolic: SymbolicSparseColMat<usize>,
+    /// Per pair: rank of j among i's neighbours and of i among j's.
+    rank_ij: Vec<u32>,
+    rank_ji: Vec<u32>,
+    /// Per disk: rank of itself among its neighbours.
+    rank_self: Vec<u32>,
+    factor: Factor,
+}
+
+#[derive(Debug)]
+enum Factor {
+    Llt(SymbolicCholesky<usize>),
+    Lu(SymbolicLu<usize>),
+}
+
+impl Pattern {
+    fn matches(&self, rve: &Rve, symmetric: bool) -> bool {
+        self.n_disks == rve.len()
+            && self.key_i == rve.pairs.i
+            && self.key_j == rve.pairs.j
+            && matches!(self.factor, Factor::Llt(_)) == symmetric
+    }
+
+    fn new(rve: &Rve, symmetric: bool) -> Result<Self, TangentError> {
+        let n = rve.len();
+        let pr = &rve.pairs;
+        let mut lists: Vec<Vec<u32>> = (0..n as u32).map(|d| vec![d]).collect();
+        for p in 0..pr.len() {
+            let (i, j) = (pr.i[p], pr.j[p]);
+            lists[i as usize].push(j);
+            lists[j as usize].push(i);
+        }
+        let mut nbr_ptr = Vec::with_capacity(n + 1);
+        let mut nbr = Vec::new();
+        nbr_ptr.push(0);
+        for l in &mut lists {
+            l.sort_unstable();
+            l.dedup();
+            nbr.extend_from_slice(l);
+            nbr_ptr.push(nbr.len());
+        }
+        let rank = |a: u32, b: u32| -> u32 {
+            let s = &nbr[nbr_ptr[a as usize]..nbr_ptr[a as usize + 1]];
+            s.binary_search(&b).expect("neighbour in list") as u32
+        };
+        let rank_ij = (0..pr.len()).map(|p| rank(pr.i[p], pr.j[p])).collect();
+        let rank_ji = (0..pr.len()).map(|p| rank(pr.j[p], pr.i[p])).collect();
+        let rank_self = (0..n as u32).map(|d| rank(d, d)).collect();
+        let mut col_ptr = Vec::with_capacity(3 * n + 1);
+        let mut row_idx = Vec::with_capacity(9 * nbr.len());
+        col_ptr.push(0);
+        for d in 0..n {
+            for _c in 0..3 {
+                for &b in &nbr[nbr_ptr[d]..nbr_ptr[d + 1]] {
+                    for r in 0..3 {
+                        row_idx.push(3 * b as usize + r);
+                    }
+                }
+                col_ptr.push(row_idx.len());
+            }
+        }
+        let symbolic = SymbolicSparseColMat::new_checked(3 * n, 3 * n, col_ptr, None, row_idx);
+        let factor = if symmetric {
+            Factor::Llt(
+                factorize_symbolic_cholesky(
+                    symbolic.as_ref(),
+                    Side::Upper,
+                    SymmetricOrdering::Amd,
+                    Default::default(),
+                )
+                .map_err(|e| TangentError::Factorisation(format!("symbolic Cholesky: {e:?}")))?,
+            )
+        } else {
+            Factor::Lu(
+                factorize_symbolic_lu(symbolic.as_ref(), Default::default())
+                    .map_err(|e| TangentError::Factorisation(format!("symbolic LU: {e:?}")))?,
+            )
+        };
+        Ok(Self {
+            key_i: pr.i.clone(),
+            key_j: pr.j.clone(),
+            n_disks: n,
+            symbolic,
+            rank_ij,
+            rank_ji,
+            rank_self,
+            factor,
+        })
+    }
+
+    /// Index into the value array of entry (row dof 3b + r, column dof 3a + c),
+    /// b being a's neighbour of rank `rank`.
+    #[inline]
+    fn at(&self, a: usize, c: usize, rank: u32, r: usize) -> usize {
+        self.symbolic.col_ptr()[3 * a + c] + 3 * rank as usize + r
+    }
+}
+
+/// Cached symbolic analysis of one cell's K_ff (keep one per cell: the
+/// analysis is reused while that cell's pair list is unchanged).
+#[derive(Debug, Default)]
+pub struct TangentCache {
+    pattern: Option<Pattern>,
+}
+
+impl TangentCache {
+    /// An empty cache.
+    pub fn new() -> Self {
+        Self::default()
+    }
+}
+
+/// Numeric workspace of the relaxed tangent (one per thread).
+#[derive(Default)]
+pub struct RelaxedTangent {
+    values: Vec<f64>,
+    l_values: Vec<f64>,
+    numeric_lu: Option<NumericLu<usize, f64>>,
+    mem: Option<(MemBuffer, usize)>,
+    rhs: Vec<f64>,
+    /// Per active pair: n, l, a_i, a_j, K_c (for the stress assembly).
+    geo: Vec<ContactGeo>,
+}
+
+impl std::fmt::Debug for RelaxedTangent {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RelaxedTangent")
+            .field("values", &self.values.len())
+            .finish_non_exhaustive()
+    }
+}
+
+#[derive(Clone, Copy, Debug)]
+struct ContactGeo {
+    p: usize,
+    l: [f64; 2],
+    t: [f64; 2],
+    ai: f64,
+    aj: f64,
+    k: [[f64; 2]; 2],
+}
+
+impl RelaxedTangent {
+    /// An empty workspace.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The relaxed tangent of `rve` at its current state. `cache` holds the
+    /// symbolic analysis of this cell's pattern (pass the same cache for the
+    /// same cell).
+    pub fn compute(
+        &mut self,
+        rve: &Rve,
+        rule: SlidingRule,
+        cache: &mut TangentCache,
+    ) -> Result<Matrix4<f64>, TangentError> {
+        let n = rve.len();
+        if n == 0 {
+            return Ok(Matrix4::zeros());
+        }
+        let symmetric = rule == SlidingRule::Free;
+        if !cache
+            .pattern
+            .as_ref()
+            .is_some_and(|p| p.matches(rve, symmetric))
+        {
+            cache.pattern = Some(Pattern::new(rve, symmetric)?);
+        }
+        let pat = cache.pattern.as_ref().expect("pattern just made");
+        let ndof = 3 * n;
+        self.values.clear();
+        self.values.resize(pat.symbolic.row_idx().len(), 0.0);
+        self.rhs.clear();
+        self.rhs.resize(3 * ndof, 0.0);
+        self.geo.clear();
+
+        // Contacts: K_ff += B_fᵀ K_c B_f, rhs = −K_fa = −B_fᵀ K_c B_a.
+        let mut contacts_of = vec![0u32; n];
+        let (mut ksum, mut nk, mut r2sum) = (0.0, 0usize, 0.0);
+        for p in rve.pairs.active() {
+            let rule_p = contact_stiffness(rve, p, rule);
+            if rule_p == ContactStiffness::None {
+                continue;
+            }
+            let (l, delta) = rve.geometry(p);
+            let len = (l[0] * l[0] + l[1] * l[1]).sqrt();
+            let nrm = [l[0] / len, l[1] / len];
+            let t = [-nrm[1], nrm[0]];
+            let (i, j) = (rve.pairs.i[p] as usize, rve.pairs.j[p] as usize);
+            let ai = rve.parts.radius[i] - 0.5 * delta;
+            let aj = rve.parts.radius[j] - 0.5 * delta;
+            let k = rule_p.matrix(nrm);
+            ksum += rve.pairs.kn[p];
+            nk += 1;
+            contacts_of[i] += 1;
+            contacts_of[j] += 1;
+            self.geo.push(ContactGeo { p, l, t, ai, aj, k });
+            // B_f (2×6) over (u_i, v_i, θ_i, u_j, v_j, θ_j).
+            let bf = [
+                [-1.0, 0.0, -ai * t[0], 1.0, 0.0, -aj * t[0]],
+                [0.0, -1.0, -ai * t[1], 0.0, 1.0, -aj * t[1]],
+            ];
+            // K_c B_f (2×6).
+            let mut kb = [[0.0; 6]; 2];
+            for r in 0..2 {
+                for c in 0..6 {
+                    kb[r][c] = k[r][0] * bf[0][c] + k[r][1] * bf[1][c];
+                }
+            }
+            // Blocks: (row disk, col disk, rank of row disk in col's list).
+            let disks = [i, j];
+            for (cb, &cd) in disks.iter().enumerate() {
+                for (rb, &rd) in disks.iter().enumerate() {
+                    let rank = if rd == cd {
+                        pat.rank_self[cd]
+                    } else if cd == i {
+                        pat.rank_ij[p]
+                    } else {
+                        pat.rank_ji[p]
+                    };
+                    for c in 0..3 {
+                        for r in 0..3 {
+                            // (B_fᵀ K_c B_f)[3rb + r][3cb + c]
+                            let v = bf[0][3 * rb + r] * kb[0][3 * cb + c]
+                                + bf[1][3 * rb + r] * kb[1][3 * cb + c];
+                            self.values[pat.at(cd, c, rank, r)] += v;
+                        }
+                    }
+                }
+            }
+            // K_c B_a for E = (E_xx, E_yy, E_xy): Δ = [E_xx l_x + E_xy l_y, E_xy l_x + E_yy l_y].
+            let ba = [[l[0], 0.0, l[1]], [0.0, l[1], l[0]]];
+            for e in 0..3 {
+                let kba = [
+                    k[0][0] * ba[0][e] + k[0][1] * ba[1][e],
+                    k[1][0] * ba[0][e] + k[1][1] * ba[1][e],
+                ];
+                for (rb, &rd) in disks.iter().enumerate() {
+                    for r in 0..3 {
+                        let v = bf[0][3 * rb + r] * kba[0] + bf[1][3 * rb + r] * kba[1];
+                        self.rhs[e * ndof + 3 * rd + r] -= v;
+                    }
+                }
+            }
+        }
+        for &rr in &rve.parts.radius {
+            r2sum += rr * rr;
+        }
+        if nk == 0 {
+            return Ok(Matrix4::zeros());
+        }
+        let kbar = ksum / nk as f64;
+        let r2bar = r2sum / n as f64;
+        // Pin the disk with most contacts (rigid translation) and regularise.
+        let pin = (0..n)
+            .max_by_key(|&d| (contacts_of[d], std::cmp::Reverse(d)))
+            .unwrap_or(0);
+        for d in 0..n {
+            let s = pat.rank_self[d];
+            for c in 0..3 {
+                let reg = if c == 2 { kbar * r2bar } else { kbar };
+                let mut v = REGULARISATION * reg;
+                if d == pin && c < 2 {
+                    v += kbar;
+                }
+                self.values[pat.at(d, c, s, c)] += v;
+            }
+        }
+
+        // Factorise and solve the three right-hand sides.
+        let a = SparseColMatRef::new(pat.symbolic.as_ref(), &self.values);
+        let rhs = MatMut::from_column_major_slice_mut(&mut self.rhs, ndof, 3);
+        match &pat.factor {
+            Factor::Llt(sym) => {
+                let req = sym
+                    .factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default())
+                    .or(sym.solve_in_place_scratch::<f64>(3, Par::Seq));
+                let mem = ensure_mem(&mut self.mem, req)?;
+                self.l_values.resize(sym.len_val(), 0.0);
+                let llt = sym
+                    .factorize_numeric_llt(
+                        &mut self.l_values,
+                        a,
+                        Side::Upper,
+                        LltRegularization::default(),
+                        Par::Seq,
+                        MemStack::new(mem),
+                        Default::default(),
+                    )
+                    .map_err(|e| TangentError::Factorisation(format!("Cholesky: {e:?}")))?;
+                llt.solve_in_place_with_conj(Conj::No, rhs, Par::Seq, MemStack::new(mem));
+            }
+            Factor::Lu(sym) => {
+                let req = sym
+                    .factorize_numeric_lu_scratch::<f64>(Par::Seq, Default::default())
+                    .or(sym.solve_in_place_scratch::<f64>(3, Par::Seq));
+                let mem = ensure_mem(&mut self.mem, req)?;
+                let numeric = self.numeric_lu.get_or_insert_with(NumericLu::new);
+                sym.factorize_numeric_lu(
+                    numeric,
+                    a,
+                    Par::Seq,
+                    MemStack::new(mem),
+                    Default::default(),
+                )
+                .map_err(|e| TangentError::Factorisation(format!("LU: {e:?}")))?;
+                let lu = LuRef::new_unchecked(sym, numeric);
+                lu.solve_in_place_with_conj(Conj::No, rhs, Par::Seq, MemStack::new(mem));
+            }
+        }
+        if self.rhs.iter().any(|v| !v.is_finite()) {
+            return Err(TangentError::Factorisation(
+                "non-finite fluctuation (singular contact network)".into(),
+            ));
+        }
+
+        // Stress change per unit E: dσ = (1/V) sym Σ K_c Δ ⊗ l.
+        let mut c3 = Matrix3::zeros(); // rows (σxx, σyy, σxy), columns (E_xx, E_yy, E_xy)
+        for g in &self.geo {
+            let (i, j) = (rve.pairs.i[g.p] as usize, rve.pairs.j[g.p] as usize);
+            let l = g.l;
+            for e in 0..3 {
+                let x = &self.rhs[e * ndof..(e + 1) * ndof];
+                let (ui, uj) = (&x[3 * i..3 * i + 3], &x[3 * j..3 * j + 3]);
+                let rot = g.ai * ui[2] + g.aj * uj[2];
+                let mut d = [uj[0] - ui[0] - rot * g.t[0], uj[1] - ui[1] - rot * g.t[1]];
+                match e {
+                    0 => d[0] += l[0],
+                    1 => d[1] += l[1],
+                    _ => {
+                        d[0] += l[1];
+                        d[1] += l[0];
+                    }
+                }
+                let f = [
+                    g.k[0][0] * d[0] + g.k[0][1] * d[1],
+                    g.k[1][0] * d[0] + g.k[1][1] * d[1],
+                ];
+                c3[(0, e)] += f[0] * l[0];
+                c3[(1, e)] += f[1] * l[1];
+                c3[(2, e)] += 0.5 * (f[0] * l[1] + f[1] * l[0]);
+            }
+        }
+        let c3 = c3 / volume(rve);
+        Ok(expand(&c3))
+    }
+}
+
+fn ensure_mem(
+    slot: &mut Option<(MemBuffer, usize)>,
+    req: faer::dyn_stack::StackReq,
+) -> Result<&mut MemBuffer, TangentError> {
+    let bytes = req.unaligned_bytes_required();
+    let big_enough = slot.as_ref().is_some_and(|(_, b)| *b >= bytes);
+    if !big_enough {
+        let m = MemBuffer::try_new(req).map_err(|_| {
+            TangentError::Factorisation("out of memory for the factorisation workspace".into())
+        })?;
+        *slot = Some((m, bytes));
+    }
+    Ok(&mut slot.as_mut().expect("just set").0)
+}
+
+/// The 4×4 tangent (a = 2i + j) of a 3×3 one over (xx, yy, xy) stresses and
+/// (E_xx, E_yy, E_xy) strains, E = sym G: G_xy and G_yx each carry half of E_xy.
+fn expand(c3: &Matrix3<f64>) -> Matrix4<f64> {
+    // Flattened index → (voigt index, factor on the G column).
+    let v = [0usize, 2, 2, 1];
+    let col_factor = [1.0, 0.5, 0.5, 1.0];
+    let mut d = Matrix4::zeros();
+    for a in 0..4 {
+        for b in 0..4 {
+            d[(a, b)] = c3[(v[a], v[b])] * col_factor[b];
+        }
+    }
+    d
+}
