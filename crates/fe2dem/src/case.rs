@@ -167,7 +167,7 @@ pub struct NewtonTable {
     pub criterion: CriterionKind,
     /// `tolerance` of the displacement ratio (default 1e-2, the original's).
     pub tolerance: f64,
-    /// `force_tolerance` of the force ratio (default 1e-3).
+    /// `force_tolerance` of the force ratio (default 1e-2).
     pub force_tolerance: f64,
     /// `max_iterations` per (sub-)step before it is cut.
     pub max_iterations: usize,
@@ -182,10 +182,40 @@ pub struct NewtonTable {
     /// after its iteration limit). Default false. Each acceptance is a
     /// warning in run.log and counted in global.csv's `unconverged` column.
     pub accept_unconverged: bool,
-    /// `tangent`: "material" (the cells' affine tangent at every iteration, as
-    /// the original) or "secant" (per Gauss point Broyden updates from the
-    /// cells' observed response within a step; see fem::Tangent).
+    /// `tangent`: the tangent the Newton iterations assemble (see
+    /// `docs/model.md`, "Cell tangents"):
+    /// - "relaxed" (default): each cell's contact network with its disks'
+    ///   fluctuations condensed out (the quasi-static stiffness);
+    /// - "affine" (alias "material", the original code's): every contact at
+    ///   k_n and k_t, no disk relaxes;
+    /// - "blend": (1 − blend_weight)·relaxed + blend_weight·affine;
+    /// - "fd": finite differences of each cell's own response (3 extra cell
+    ///   evaluations per Gauss point, once per sub-step attempt or every
+    ///   iteration, `fd_every`);
+    /// - "secant": Broyden updates per Gauss point over the affine tangent.
     pub tangent: TangentKind,
+    /// `sliding`: tangential stiffness of sliding contacts in the relaxed
+    /// tangent: "free" (none; symmetric) or "coulomb" (the consistent slider
+    /// dF_s = ±tan φ dF_n; unsymmetric). Default "free".
+    pub sliding: SlidingKind,
+    /// `blend_weight`: weight of the affine tangent in "blend", in [0, 1]
+    /// (default 0.15).
+    pub blend_weight: f64,
+    /// `fd_perturbation`: the finite-difference step as a fraction of the
+    /// Gauss point's max|∇Δu_ij|, in (1e-6, 1] (default 0.1).
+    pub fd_perturbation: f64,
+    /// `fd_every`: "attempt" (the FD tangent of the first iteration of a
+    /// sub-step is reused by its later iterations; default) or "iteration".
+    pub fd_every: FdEvery,
+    /// `step_rule`: DEM steps per cell evaluation: "per_iteration"
+    /// (n = max(⌊steps_per_strain·max|∇Δu|⌋, 2) from every iterate) or
+    /// "per_attempt" (n fixed per cell from the first iteration of a sub-step;
+    /// re-fixed only where the increment has more than doubled). Default
+    /// "per_attempt".
+    pub step_rule: StepRuleKind,
+    /// `line_search`: backtrack when a full correction increases ‖R‖ (at
+    /// most 2 extra evaluations). Default false.
+    pub line_search: bool,
     /// `secant_floor`: the secant stiffness along a probed direction is kept
     /// at or above this fraction of the cell's affine one (default 0.05).
     pub secant_floor: f64,
@@ -198,23 +228,66 @@ pub struct NewtonTable {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum TangentKind {
-    /// The material's own tangent.
-    Material,
+    /// The cells' affine tangent ("material" is accepted for it).
+    #[serde(alias = "material")]
+    Affine,
+    /// The relaxed (condensed) tangent.
+    Relaxed,
+    /// Relaxed and affine blended.
+    Blend,
+    /// Finite differences of the cells' response.
+    Fd,
     /// Broyden secant updates per Gauss point.
     Secant,
+}
+
+/// Sliding contacts in the relaxed tangent.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SlidingKind {
+    /// No tangential stiffness.
+    Free,
+    /// The consistent Coulomb slider.
+    Coulomb,
+}
+
+/// When the FD tangent is recomputed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FdEvery {
+    /// Once per sub-step attempt.
+    Attempt,
+    /// At every evaluation.
+    Iteration,
+}
+
+/// DEM step count rule.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StepRuleKind {
+    /// From every iterate.
+    PerIteration,
+    /// Fixed per sub-step attempt.
+    PerAttempt,
 }
 
 impl Default for NewtonTable {
     fn default() -> Self {
         Self {
-            criterion: CriterionKind::Displacement,
+            criterion: CriterionKind::Force,
             tolerance: 1e-2,
-            force_tolerance: 1e-3,
+            force_tolerance: 1e-2,
             max_iterations: 25,
             max_cuts: 6,
             aitken: true,
             accept_unconverged: false,
-            tangent: TangentKind::Material,
+            tangent: TangentKind::Relaxed,
+            sliding: SlidingKind::Free,
+            blend_weight: 0.15,
+            fd_perturbation: 0.1,
+            fd_every: FdEvery::Attempt,
+            step_rule: StepRuleKind::PerAttempt,
+            line_search: false,
             secant_floor: 0.05,
             secant_min_step: 0.1,
         }
@@ -488,6 +561,18 @@ impl Case {
                 format!("must be in [0, 1), found {}", n.secant_min_step),
             ));
         }
+        if !(n.blend_weight.is_finite() && (0.0..=1.0).contains(&n.blend_weight)) {
+            return Err(key_err(
+                text,
+                source,
+                "newton",
+                "blend_weight",
+                format!("must be in [0, 1], found {}", n.blend_weight),
+            ));
+        }
+        if let Err((key, reason)) = self.cell_options().validate() {
+            return Err(key_err(text, source, "newton", key, reason));
+        }
         if n.max_iterations == 0 {
             return Err(key_err(
                 text,
@@ -558,13 +643,42 @@ impl Case {
             aitken: n.aitken,
             accept_unconverged: n.accept_unconverged,
             tangent: match n.tangent {
-                TangentKind::Material => fem::Tangent::Material,
                 TangentKind::Secant => fem::Tangent::Secant {
                     floor: n.secant_floor,
                     min_step: n.secant_min_step,
                 },
+                _ => fem::Tangent::Material,
             },
+            line_search: n.line_search,
             ..Default::default()
+        }
+    }
+
+    /// How the cells are evaluated (tangent and DEM step rule).
+    pub fn cell_options(&self) -> multiscale::CellOptions {
+        use multiscale::{CellTangent, StepRule};
+        let n = &self.newton;
+        let sliding = match n.sliding {
+            SlidingKind::Free => dem::tangent::SlidingRule::Free,
+            SlidingKind::Coulomb => dem::tangent::SlidingRule::Coulomb,
+        };
+        multiscale::CellOptions {
+            tangent: match n.tangent {
+                TangentKind::Affine | TangentKind::Secant => CellTangent::Affine,
+                TangentKind::Relaxed => CellTangent::Relaxed { sliding },
+                TangentKind::Blend => CellTangent::Blend {
+                    sliding,
+                    weight: n.blend_weight,
+                },
+                TangentKind::Fd => CellTangent::FiniteDifference {
+                    perturbation: n.fd_perturbation,
+                    per_iteration: n.fd_every == FdEvery::Iteration,
+                },
+            },
+            steps: match n.step_rule {
+                StepRuleKind::PerIteration => StepRule::PerIteration,
+                StepRuleKind::PerAttempt => StepRule::PerAttempt,
+            },
         }
     }
 

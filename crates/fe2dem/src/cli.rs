@@ -164,6 +164,25 @@ pub enum BenchCommand {
         threads: usize,
     },
     /// A coupled run: DEM share of the wall time (default: the demo case, a reduced Case I).
+    /// Noise floor of the residual at a run's checkpointed state: Newton
+    /// iterations of the next load step, then ‖R(Δu + ε δu)‖ for each ε.
+    Noise {
+        /// A run folder holding checkpoint.bin.
+        run_dir: PathBuf,
+        /// Newton iterations before probing.
+        #[arg(long, default_value_t = 4)]
+        iterations: usize,
+        /// Comma-separated ε values.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "1e-6,1e-5,1e-4,1e-3,1e-2"
+        )]
+        eps: Vec<f64>,
+        /// Override the DEM step rule: per_iteration or per_attempt.
+        #[arg(long)]
+        step_rule: Option<String>,
+    },
     Run {
         /// Case file (default: the built-in demo case).
         case: Option<PathBuf>,

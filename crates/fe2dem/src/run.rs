@@ -144,7 +144,7 @@ fn csv_num(out: &mut String, v: f64) {
 
 fn global_csv(rows: &[StepRow]) -> String {
     let mut s = String::from(
-        "step,eps1,eps3,eps_v,porosity,sigma1,sigma3,p,q,debonded_total,debonded_step,newton_iterations,debonded_tension_step,debonded_shear_step,cuts,unconverged,force_ratio\n",
+        "step,eps1,eps3,eps_v,porosity,sigma1,sigma3,p,q,debonded_total,debonded_step,newton_iterations,debonded_tension_step,debonded_shear_step,cuts,unconverged,force_ratio,cell_evaluations,dem_steps\n",
     );
     for r in rows {
         let _ = write!(s, "{},", r.step);
@@ -163,7 +163,7 @@ fn global_csv(rows: &[StepRow]) -> String {
         }
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{},{},{:e}",
+            "{},{},{},{},{},{},{},{:e},{},{}",
             r.debond_total.total(),
             r.debond_step.total(),
             r.newton_iterations,
@@ -171,7 +171,9 @@ fn global_csv(rows: &[StepRow]) -> String {
             r.debond_step.shear,
             r.cuts,
             r.unconverged,
-            r.force_ratio
+            r.force_ratio,
+            r.cell_evaluations,
+            r.dem_steps
         );
     }
     s
@@ -301,6 +303,45 @@ pub struct RunSummary {
     pub rows: Vec<StepRow>,
 }
 
+/// The driver's configuration of a case.
+fn config_of(case: &Case) -> BiaxialConfig {
+    BiaxialConfig {
+        width: case.specimen.width,
+        height: case.specimen.height,
+        nx: case.specimen.nx,
+        ny: case.specimen.ny,
+        confining_pressure: case.loading.confining_pressure,
+        strain_increment: case.loading.strain_per_step,
+        steps: case.steps(),
+        newton: case.newton_settings(),
+        cells: case.cell_options(),
+        heterogeneity: case.heterogeneity.clone(),
+        hydrostatic_to: case.hydrostatic_to(),
+    }
+}
+
+/// The noise floor of the residual at the state of a run's checkpoint
+/// (`fe2dem bench noise`): `iterations` Newton iterations of the next load
+/// step, then R at Δu + ε δu for each ε. `step_rule` overrides the case's
+/// DEM step rule.
+pub fn noise_probe(
+    run_dir: &Path,
+    iterations: usize,
+    eps: &[f64],
+    step_rule: Option<multiscale::StepRule>,
+) -> anyhow::Result<(usize, fem::NoiseProbe)> {
+    let ck = load_checkpoint(&run_dir.join("checkpoint.bin"))?;
+    let case: Case = toml::from_str(&ck.case_toml)
+        .map_err(|e| BadInput(format!("the checkpoint's case does not parse: {e}")))?;
+    let mut config = config_of(&case);
+    if let Some(r) = step_rule {
+        config.cells.steps = r;
+    }
+    let step = ck.fem.step;
+    let mut run = BiaxialRun::from_state(config, ck.fem, ck.dem, ck.rows)?;
+    Ok((step, run.noise_probe(iterations, eps)?))
+}
+
 /// Run a case into `opts.out`.
 pub fn run_case(case: Case, opts: &RunOptions) -> anyhow::Result<RunSummary> {
     let pool = {
@@ -336,18 +377,7 @@ fn run_in_pool(case: Case, opts: &RunOptions) -> anyhow::Result<RunSummary> {
         .append(true)
         .open(out.join("timings.csv"))
         .context("opening timings.csv")?;
-    let config = BiaxialConfig {
-        width: case.specimen.width,
-        height: case.specimen.height,
-        nx: case.specimen.nx,
-        ny: case.specimen.ny,
-        confining_pressure: case.loading.confining_pressure,
-        strain_increment: case.loading.strain_per_step,
-        steps: case.steps(),
-        newton: case.newton_settings(),
-        heterogeneity: case.heterogeneity.clone(),
-        hydrostatic_to: case.hydrostatic_to(),
-    };
+    let config = config_of(&case);
     let (mut run, mut histories, mut pvd) = if resuming {
         let ck = load_checkpoint(&ck_path)?;
         let ck_case: Option<Case> = toml::from_str(&ck.case_toml).ok();

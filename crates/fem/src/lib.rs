@@ -30,7 +30,7 @@ pub use material::{BatchMaterial, MaterialError, MaterialResponse};
 pub use materials::linear_elastic::LinearElastic;
 pub use mesh::Mesh;
 pub use newton::{
-    Criterion, FemState, GlobalResponse, IterationRecord, NewtonSettings, Solver, StepReport,
-    Tangent,
+    Criterion, FemState, GlobalResponse, IterationRecord, NewtonSettings, NoiseProbe, NoiseRow,
+    Solver, StepReport, Tangent,
 };
 pub use quadrature::QuadratureRule;

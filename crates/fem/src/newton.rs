@@ -87,8 +87,9 @@ pub enum Criterion {
 }
 
 impl Default for Criterion {
+    /// Equilibrium: ‖R‖/‖f‖ < 1e-2.
     fn default() -> Self {
-        Criterion::Displacement { tol: 1e-2 }
+        Criterion::Force { tol: 1e-2 }
     }
 }
 
@@ -148,6 +149,14 @@ pub struct NewtonSettings {
     /// Which tangent the iterations assemble (see [`Tangent`]).
     #[serde(default)]
     pub tangent: Tangent,
+    /// Backtracking on the residual, used only when the full correction
+    /// increases the force ratio: Δu ← Δu_prev + α δu with α from a
+    /// quadratic model of ‖R(α)‖² (‖R(0)‖² and its slope −2‖R(0)‖² for a
+    /// Newton direction, ‖R(1)‖²), clamped to [0.1, 0.5]; if that is still
+    /// above ‖R(0)‖, once more with α/2. At most two extra evaluations; the
+    /// last one is kept (the next iteration goes on from it).
+    #[serde(default)]
+    pub line_search: bool,
 }
 
 /// The tangent the Newton iterations assemble.
@@ -188,6 +197,7 @@ impl Default for NewtonSettings {
             aitken: false,
             accept_unconverged: false,
             tangent: Tangent::Material,
+            line_search: false,
         }
     }
 }
@@ -342,6 +352,28 @@ impl std::fmt::Display for StepReport {
         }
         Ok(())
     }
+}
+
+/// Result of [`Solver::noise_probe`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct NoiseProbe {
+    /// Force ratio after each Newton iteration taken first.
+    pub iterations: Vec<f64>,
+    /// ‖R(Δu)‖/‖f‖ at the probed iterate.
+    pub force_ratio: f64,
+    /// One row per ε.
+    pub rows: Vec<NoiseRow>,
+}
+
+/// ‖R‖ at Δu + ε δu.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NoiseRow {
+    /// ε.
+    pub eps: f64,
+    /// ‖R(Δu + ε δu)‖/‖f‖.
+    pub force_ratio: f64,
+    /// ‖R(Δu + ε δu) − R(Δu)‖/‖f‖.
+    pub change: f64,
 }
 
 /// Timings of one Newton iteration's parts (ms), for the benchmark.
@@ -644,6 +676,21 @@ impl Scratch {
         })
     }
 
+    /// Replaces each response's tangent by its Broyden update
+    /// ([`Tangent::Secant`]; `secant` = (floor, min_step), None: nothing).
+    fn secant_update(&mut self, secant: Option<(f64, f64)>) {
+        if let Some((floor, min_step)) = secant {
+            for ((m, r), g) in self
+                .secant
+                .iter_mut()
+                .zip(self.responses.iter_mut())
+                .zip(&self.grads)
+            {
+                r.tangent = m.update(g, r, floor, min_step);
+            }
+        }
+    }
+
     /// Evaluates the material at the current Δu into `self.responses`,
     /// checking the output.
     fn evaluate<M: BatchMaterial>(&mut self, mesh: &Mesh, mat: &mut M) -> Result<(), Attempt> {
@@ -915,6 +962,7 @@ impl Solver {
         let settings = self.settings;
         let sc = &mut self.scratch;
         sc.prepare(mesh, load, s0, s1)?;
+        mat.begin_attempt();
         if let Some(c) = &self.state.converged_response {
             sc.responses.copy_from_slice(c);
         }
@@ -928,9 +976,10 @@ impl Solver {
                 .extend(sc.responses.iter().map(SecantPoint::committed));
         }
         sc.assemble(mesh, load, s1, settings.load_stiffness);
-        let mut rows = Vec::new();
+        let mut rows: Vec<IterationRecord> = Vec::new();
         let mut prev: Vec<f64> = Vec::new();
         let mut omega = 1.0f64;
+        let mut du_prev: Vec<f64> = Vec::new();
         for iteration in 1..=settings.max_iterations {
             sc.factorise()?;
             sc.solve()?;
@@ -957,6 +1006,10 @@ impl Solver {
                     *d *= omega;
                 }
             }
+            if settings.line_search {
+                du_prev.clear();
+                du_prev.extend_from_slice(&sc.du);
+            }
             for (u, d) in sc.du.iter_mut().zip(sc.rhs.iter()) {
                 *u += d;
             }
@@ -972,18 +1025,36 @@ impl Solver {
                     fatal => fatal,
                 });
             }
-            if let Some((floor, min_step)) = secant {
-                for ((m, r), g) in sc
-                    .secant
-                    .iter_mut()
-                    .zip(sc.responses.iter_mut())
-                    .zip(&sc.grads)
-                {
-                    r.tangent = m.update(g, r, floor, min_step);
+            sc.secant_update(secant);
+            sc.assemble(mesh, load, s1, settings.load_stiffness);
+            let mut force_ratio = sc.force_ratio();
+            if let (true, Some(r0)) = (settings.line_search, rows.last().map(|r| r.force_ratio))
+                && force_ratio > r0
+                && force_ratio.is_finite()
+            {
+                let mut alpha = (r0 * r0 / (force_ratio * force_ratio + r0 * r0)).clamp(0.1, 0.5);
+                for _ in 0..2 {
+                    for ((u, p), d) in sc.du.iter_mut().zip(&du_prev).zip(&sc.rhs) {
+                        *u = p + alpha * d;
+                    }
+                    if let Err(e) = sc.evaluate(mesh, mat) {
+                        return Err(match e {
+                            Attempt::Retry(r, _) => Attempt::Retry(r, rows),
+                            fatal => fatal,
+                        });
+                    }
+                    sc.secant_update(secant);
+                    sc.assemble(mesh, load, s1, settings.load_stiffness);
+                    force_ratio = sc.force_ratio();
+                    tracing::debug!(
+                        "  line search: alpha = {alpha:.3}, |R|/|f| = {force_ratio:.4e}"
+                    );
+                    if force_ratio <= r0 {
+                        break;
+                    }
+                    alpha *= 0.5;
                 }
             }
-            sc.assemble(mesh, load, s1, settings.load_stiffness);
-            let force_ratio = sc.force_ratio();
             let row = IterationRecord {
                 iteration,
                 displacement_ratio,
@@ -1019,6 +1090,89 @@ impl Solver {
             },
             rows,
         ))
+    }
+
+    /// Measures the noise floor of the residual at the current state
+    /// without advancing it: takes `iterations` Newton iterations of the
+    /// whole next step (nothing committed), then the next correction δu, and
+    /// evaluates R at Δu + ε δu for each ε. For a smooth response
+    /// ‖R(Δu + ε δu) − R(Δu)‖ ≈ ε ‖R(Δu)‖ (K δu = R); what stays as ε → 0 is
+    /// the floor that no solver can get below. The material is left with an
+    /// uncommitted trial state (the next step restarts from the committed one).
+    pub fn noise_probe<M: BatchMaterial>(
+        &mut self,
+        load: &LoadStep,
+        mat: &mut M,
+        iterations: usize,
+        eps: &[f64],
+    ) -> Result<NoiseProbe, NewtonError> {
+        let settings = self.settings;
+        let mesh = &self.state.mesh;
+        load.validate(mesh)?;
+        let Some(conv) = &self.state.converged_response else {
+            return Err(NewtonError::InvalidLoad {
+                reason: "the noise probe needs a converged state (run at least one step)".into(),
+            });
+        };
+        let sc = &mut self.scratch;
+        sc.prepare(mesh, load, 0.0, 1.0)?;
+        mat.begin_attempt();
+        sc.responses.copy_from_slice(conv);
+        sc.assemble(mesh, load, 1.0, settings.load_stiffness);
+        let fatal = |a: Attempt| match a {
+            Attempt::Fatal(e) => e,
+            Attempt::Retry(r, _) => NewtonError::InvalidLoad {
+                reason: format!("noise probe: {r}"),
+            },
+        };
+        let mut history = Vec::new();
+        for _ in 0..iterations.max(1) {
+            sc.factorise()?;
+            sc.solve()?;
+            for (u, d) in sc.du.iter_mut().zip(&sc.rhs) {
+                *u += d;
+            }
+            sc.evaluate(mesh, mat).map_err(fatal)?;
+            sc.assemble(mesh, load, 1.0, settings.load_stiffness);
+            history.push(sc.force_ratio());
+        }
+        let residual = |sc: &Scratch| -> Vec<f64> {
+            (0..sc.f_int.len())
+                .map(|i| {
+                    if sc.constrained[i] {
+                        0.0
+                    } else {
+                        sc.f_ext[i] - sc.f_int[i]
+                    }
+                })
+                .collect()
+        };
+        let r0 = residual(sc);
+        let scale = norm(&sc.f_int).max(norm(&sc.f_ext));
+        let u0 = sc.du.clone();
+        sc.factorise()?;
+        sc.solve()?;
+        let delta = sc.rhs.clone();
+        let mut rows = Vec::new();
+        for &e in eps {
+            for ((u, a), d) in sc.du.iter_mut().zip(&u0).zip(&delta) {
+                *u = a + e * d;
+            }
+            sc.evaluate(mesh, mat).map_err(fatal)?;
+            sc.assemble(mesh, load, 1.0, settings.load_stiffness);
+            let r = residual(sc);
+            let diff: Vec<f64> = r.iter().zip(&r0).map(|(a, b)| a - b).collect();
+            rows.push(NoiseRow {
+                eps: e,
+                force_ratio: norm(&r) / scale,
+                change: norm(&diff) / scale,
+            });
+        }
+        Ok(NoiseProbe {
+            iterations: history,
+            force_ratio: norm(&r0) / scale,
+            rows,
+        })
     }
 
     fn commit<M: BatchMaterial>(&mut self, mat: &mut M) {

@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::MultiscaleError;
 use crate::heterogeneity::Heterogeneity;
-use crate::material::{DemMaterial, DemState};
+use crate::material::{CellOptions, DemMaterial, DemState};
 
 /// Everything that defines a coupled biaxial run (plain data).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -42,6 +42,9 @@ pub struct BiaxialConfig {
     pub steps: usize,
     /// Newton settings.
     pub newton: NewtonSettings,
+    /// How the cells are evaluated (tangent, DEM step rule).
+    #[serde(default)]
+    pub cells: CellOptions,
     /// Bond-strength heterogeneity; the means are the template's C_n, C_t.
     pub heterogeneity: Heterogeneity,
     /// Hydrostatic loading instead of biaxial: the pressure on the left,
@@ -65,6 +68,7 @@ impl Default for BiaxialConfig {
             strain_increment: 1e-3,
             steps: 1,
             newton: NewtonSettings::default(),
+            cells: CellOptions::default(),
             heterogeneity: Heterogeneity::Homogeneous,
             hydrostatic_to: None,
         }
@@ -188,6 +192,8 @@ impl BiaxialRun {
         material: DemMaterial,
         rows: Vec<StepRow>,
     ) -> Self {
+        let mut material = material;
+        material.set_options(config.cells);
         let b = Biaxial::from_strain_increment(
             solver.mesh(),
             config.confining_pressure,
@@ -226,6 +232,30 @@ impl BiaxialRun {
     /// Whether all `config.steps` are done.
     pub fn finished(&self) -> bool {
         self.steps_done() >= self.config.steps
+    }
+
+    /// The noise floor of the next load step's residual
+    /// ([`fem::Solver::noise_probe`]); the state does not advance.
+    pub fn noise_probe(
+        &mut self,
+        iterations: usize,
+        eps: &[f64],
+    ) -> Result<fem::NoiseProbe, MultiscaleError> {
+        let step = self.solver.state.step;
+        let load = if self.ramp.is_empty() {
+            &self.load
+        } else {
+            &self.ramp[step.min(self.ramp.len() - 1)]
+        };
+        self.solver
+            .noise_probe(load, &mut self.material, iterations, eps)
+            .map_err(newton_err(step))
+    }
+
+    /// The cells' evaluation settings.
+    pub fn set_cell_options(&mut self, options: CellOptions) {
+        self.material.set_options(options);
+        self.config.cells = options;
     }
 
     /// One load step; appends and returns its row.

@@ -35,6 +35,12 @@ pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
             threads,
         } => bench_dem(packing, material, steps, threads),
         BenchCommand::Fem { repeats } => bench_fem(repeats),
+        BenchCommand::Noise {
+            run_dir,
+            iterations,
+            eps,
+            step_rule,
+        } => bench_noise(&run_dir, iterations, &eps, step_rule.as_deref()),
         BenchCommand::Run {
             case,
             threads,
@@ -204,5 +210,51 @@ fn bench_run(
     );
     let _ = std::fs::remove_dir_all(&out);
     println!("wall-seconds: {:.3}", s.wall_seconds);
+    Ok(())
+}
+
+fn bench_noise(
+    run_dir: &std::path::Path,
+    iterations: usize,
+    eps: &[f64],
+    step_rule: Option<&str>,
+) -> anyhow::Result<()> {
+    let rule = match step_rule {
+        None => None,
+        Some("per_iteration") => Some(multiscale::StepRule::PerIteration),
+        Some("per_attempt") => Some(multiscale::StepRule::PerAttempt),
+        Some(other) => {
+            return Err(super::bad(format!(
+                "--step-rule: expected per_iteration or per_attempt, found {other}"
+            )));
+        }
+    };
+    if eps.iter().any(|e| !(e.is_finite() && *e > 0.0 && *e < 1.0)) || eps.is_empty() {
+        return Err(super::bad("--eps: values must be in (0, 1)"));
+    }
+    let (step, probe) = crate::run::noise_probe(run_dir, iterations, eps, rule)?;
+    println!(
+        "state after load step {step}; force ratio after each of {} iterations: {}",
+        probe.iterations.len(),
+        probe
+            .iterations
+            .iter()
+            .map(|r| format!("{r:.3e}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    println!("|R(u)|/|f| = {:.4e}", probe.force_ratio);
+    println!("eps        |R(u+eps du)|/|f|   |R(u+eps du)-R(u)|/|f|   change/(eps |R(u)|/|f|)");
+    for r in &probe.rows {
+        println!(
+            "{:.1e}    {:.4e}          {:.4e}               {:.3e}",
+            r.eps,
+            r.force_ratio,
+            r.change,
+            r.change / (r.eps * probe.force_ratio).max(1e-300)
+        );
+    }
+    let floor = probe.rows.first().map(|r| r.change).unwrap_or(f64::NAN);
+    println!("noise-floor: {floor:.4e}");
     Ok(())
 }
