@@ -40,9 +40,11 @@ use crate::homogenize::volume;
 use crate::rve::Rve;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::linalg::cholesky::{
-    SymbolicCholesky, SymmetricOrdering, factorize_symbolic_cholesky,
+    CholeskySymbolicParams, SymbolicCholesky, SymmetricOrdering, factorize_symbolic_cholesky,
 };
+
 use faer::sparse::linalg::lu::{LuRef, NumericLu, SymbolicLu, factorize_symbolic_lu};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, MatMut, Par, Side};
@@ -142,17 +144,17 @@ pub enum TangentError {
     Factorisation(String),
 }
 
-/// Sparsity of K_ff for one pair list: 3 dofs per disk, a 3×3 block per
-/// disk pair that has a listed pair (open ones included, so that the pattern
-/// survives contacts that open and close between rebuilds).
+/// Sparsity of K_ff for one set of force-carrying contacts: 3 dofs per disk,
+/// a 3×3 block per disk pair in contact (open pairs are left out: they would
+/// only add fill-in).
 #[derive(Debug)]
 struct Pattern {
-    /// The pair list it was made for (disk indices), to tell when it is stale.
+    /// The active contacts it was made for (disk indices), to tell when it is stale.
     key_i: Vec<u32>,
     key_j: Vec<u32>,
     n_disks: usize,
     symbolic: SymbolicSparseColMat<usize>,
-    /// Per pair: rank of j among i's neighbours and of i among j's.
+    /// Per active contact: rank of j among i's neighbours and of i among j's.
     rank_ij: Vec<u32>,
     rank_ji: Vec<u32>,
     /// Per disk: rank of itself among its neighbours.
@@ -168,18 +170,23 @@ enum Factor {
 
 impl Pattern {
     fn matches(&self, rve: &Rve, symmetric: bool) -> bool {
+        let pr = &rve.pairs;
         self.n_disks == rve.len()
-            && self.key_i == rve.pairs.i
-            && self.key_j == rve.pairs.j
             && matches!(self.factor, Factor::Llt(_)) == symmetric
+            && pr.active().count() == self.key_i.len()
+            && pr
+                .active()
+                .zip(self.key_i.iter().zip(&self.key_j))
+                .all(|(p, (&i, &j))| pr.i[p] == i && pr.j[p] == j)
     }
 
     fn new(rve: &Rve, symmetric: bool) -> Result<Self, TangentError> {
         let n = rve.len();
         let pr = &rve.pairs;
+        let key_i: Vec<u32> = pr.active().map(|p| pr.i[p]).collect();
+        let key_j: Vec<u32> = pr.active().map(|p| pr.j[p]).collect();
         let mut lists: Vec<Vec<u32>> = (0..n as u32).map(|d| vec![d]).collect();
-        for p in 0..pr.len() {
-            let (i, j) = (pr.i[p], pr.j[p]);
+        for (&i, &j) in key_i.iter().zip(&key_j) {
             lists[i as usize].push(j);
             lists[j as usize].push(i);
         }
@@ -196,8 +203,16 @@ impl Pattern {
             let s = &nbr[nbr_ptr[a as usize]..nbr_ptr[a as usize + 1]];
             s.binary_search(&b).expect("neighbour in list") as u32
         };
-        let rank_ij = (0..pr.len()).map(|p| rank(pr.i[p], pr.j[p])).collect();
-        let rank_ji = (0..pr.len()).map(|p| rank(pr.j[p], pr.i[p])).collect();
+        let rank_ij = key_i
+            .iter()
+            .zip(&key_j)
+            .map(|(&i, &j)| rank(i, j))
+            .collect();
+        let rank_ji = key_i
+            .iter()
+            .zip(&key_j)
+            .map(|(&i, &j)| rank(j, i))
+            .collect();
         let rank_self = (0..n as u32).map(|d| rank(d, d)).collect();
         let mut col_ptr = Vec::with_capacity(3 * n + 1);
         let mut row_idx = Vec::with_capacity(9 * nbr.len());
@@ -219,7 +234,13 @@ impl Pattern {
                     symbolic.as_ref(),
                     Side::Upper,
                     SymmetricOrdering::Amd,
-                    Default::default(),
+                    CholeskySymbolicParams {
+                        // Measured (callgrind, reference cell): 5.9 M
+                        // instructions per numeric factorisation supernodal,
+                        // 11 M simplicial (faer's automatic choice here).
+                        supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
+                        ..Default::default()
+                    },
                 )
                 .map_err(|e| TangentError::Factorisation(format!("symbolic Cholesky: {e:?}")))?,
             )
@@ -230,8 +251,8 @@ impl Pattern {
             )
         };
         Ok(Self {
-            key_i: pr.i.clone(),
-            key_j: pr.j.clone(),
+            key_i,
+            key_j,
             n_disks: n,
             symbolic,
             rank_ij,
@@ -331,7 +352,7 @@ impl RelaxedTangent {
         // Contacts: K_ff += B_fᵀ K_c B_f, rhs = −K_fa = −B_fᵀ K_c B_a.
         let mut contacts_of = vec![0u32; n];
         let (mut ksum, mut nk, mut r2sum) = (0.0, 0usize, 0.0);
-        for p in rve.pairs.active() {
+        for (q, p) in rve.pairs.active().enumerate() {
             let rule_p = contact_stiffness(rve, p, rule);
             if rule_p == ContactStiffness::None {
                 continue;
@@ -368,9 +389,9 @@ impl RelaxedTangent {
                     let rank = if rd == cd {
                         pat.rank_self[cd]
                     } else if cd == i {
-                        pat.rank_ij[p]
+                        pat.rank_ij[q]
                     } else {
-                        pat.rank_ji[p]
+                        pat.rank_ji[q]
                     };
                     for c in 0..3 {
                         for r in 0..3 {

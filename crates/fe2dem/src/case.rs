@@ -191,7 +191,7 @@ pub struct NewtonTable {
     /// - "blend": (1 − blend_weight)·relaxed + blend_weight·affine;
     /// - "fd": finite differences of each cell's own response (3 extra cell
     ///   evaluations per Gauss point, once per sub-step attempt or every
-    ///   iteration, `fd_every`);
+    ///   iteration, `tangent_every`);
     /// - "secant": Broyden updates per Gauss point over the affine tangent.
     pub tangent: TangentKind,
     /// `sliding`: tangential stiffness of sliding contacts in the relaxed
@@ -204,9 +204,10 @@ pub struct NewtonTable {
     /// `fd_perturbation`: the finite-difference step as a fraction of the
     /// Gauss point's max|∇Δu_ij|, in (1e-6, 1] (default 0.1).
     pub fd_perturbation: f64,
-    /// `fd_every`: "attempt" (the FD tangent of the first iteration of a
-    /// sub-step is reused by its later iterations; default) or "iteration".
-    pub fd_every: FdEvery,
+    /// `tangent_every`: "attempt" (the relaxed, blend or FD tangent of the
+    /// first iteration of a sub-step is reused by its later iterations;
+    /// default) or "iteration" (recomputed at every evaluation).
+    pub tangent_every: FdEvery,
     /// `step_rule`: DEM steps per cell evaluation: "per_iteration"
     /// (n = max(⌊steps_per_strain·max|∇Δu|⌋, 2) from every iterate) or
     /// "per_attempt" (n fixed per cell from the first iteration of a sub-step;
@@ -251,7 +252,7 @@ pub enum SlidingKind {
     Coulomb,
 }
 
-/// When the FD tangent is recomputed.
+/// When the relaxed, blend or FD tangent is recomputed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum FdEvery {
@@ -285,7 +286,7 @@ impl Default for NewtonTable {
             sliding: SlidingKind::Free,
             blend_weight: 0.15,
             fd_perturbation: 0.1,
-            fd_every: FdEvery::Attempt,
+            tangent_every: FdEvery::Attempt,
             step_rule: StepRuleKind::PerAttempt,
             line_search: false,
             secant_floor: 0.05,
@@ -665,14 +666,18 @@ impl Case {
         multiscale::CellOptions {
             tangent: match n.tangent {
                 TangentKind::Affine | TangentKind::Secant => CellTangent::Affine,
-                TangentKind::Relaxed => CellTangent::Relaxed { sliding },
+                TangentKind::Relaxed => CellTangent::Relaxed {
+                    sliding,
+                    per_iteration: n.tangent_every == FdEvery::Iteration,
+                },
                 TangentKind::Blend => CellTangent::Blend {
                     sliding,
                     weight: n.blend_weight,
+                    per_iteration: n.tangent_every == FdEvery::Iteration,
                 },
                 TangentKind::Fd => CellTangent::FiniteDifference {
                     perturbation: n.fd_perturbation,
-                    per_iteration: n.fd_every == FdEvery::Iteration,
+                    per_iteration: n.tangent_every == FdEvery::Iteration,
                 },
             },
             steps: match n.step_rule {

@@ -183,6 +183,13 @@ pub enum BenchCommand {
         #[arg(long)]
         step_rule: Option<String>,
     },
+    /// Cost of the cell tangents against one cell evaluation (the
+    /// reference cell, a 0.1 % axial increment).
+    Tangent {
+        /// Repetitions of each measurement.
+        #[arg(long, default_value_t = 50)]
+        repeats: usize,
+    },
     Run {
         /// Case file (default: the built-in demo case).
         case: Option<PathBuf>,

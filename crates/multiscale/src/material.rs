@@ -65,10 +65,15 @@ pub enum CellTangent {
     #[default]
     Affine,
     /// The quasi-static stiffness of the contact network with the disks'
-    /// fluctuations condensed out ([`RelaxedTangent`]).
+    /// fluctuations condensed out ([`RelaxedTangent`]). By default computed
+    /// at the first evaluation of a sub-step attempt and reused by its later
+    /// iterations: one sparse factorisation costs about half a cell
+    /// evaluation (measured by `fe2dem bench tangent`).
     Relaxed {
         /// Tangential stiffness of sliding contacts.
         sliding: SlidingRule,
+        /// Recompute at every evaluation instead of once per sub-step attempt.
+        per_iteration: bool,
     },
     /// (1 − weight)·relaxed + weight·affine: the cell's response over one
     /// increment of a few hundred DEM steps is a transient, stiffer than the
@@ -78,6 +83,8 @@ pub enum CellTangent {
         sliding: SlidingRule,
         /// Weight of the affine tangent, in [0, 1].
         weight: f64,
+        /// Recompute at every evaluation instead of once per sub-step attempt.
+        per_iteration: bool,
     },
     /// The finite difference of the cell's own response: three extra
     /// evaluations at G + h E_k (E_k the unit symmetric directions; the skew
@@ -142,7 +149,8 @@ impl CellOptions {
 struct PointScratch {
     /// DEM steps fixed for the attempt (0: not yet).
     fixed_steps: u64,
-    /// Finite-difference tangent of the attempt.
+    /// Tangent of the attempt (relaxed, blend or FD), reused by its later
+    /// iterations.
     fd: Option<Matrix4<f64>>,
     /// Symbolic analysis of the relaxed tangent for this cell.
     cache: TangentCache,
@@ -643,13 +651,30 @@ fn evaluate_point(
     let mut fallback = false;
     let tangent = match options.tangent {
         CellTangent::Affine => homogenize::tangent(trial),
-        CellTangent::Relaxed { sliding } => {
-            relaxed_or_affine(trial, sliding, &mut point.cache, &mut fallback)
-        }
-        CellTangent::Blend { sliding, weight } => {
-            let r = relaxed_or_affine(trial, sliding, &mut point.cache, &mut fallback);
-            r * (1.0 - weight) + homogenize::tangent(trial) * weight
-        }
+        CellTangent::Relaxed {
+            sliding,
+            per_iteration,
+        } => match (point.fd, per_iteration || zero) {
+            (Some(d), false) => d,
+            _ => {
+                let d = relaxed_or_affine(trial, sliding, &mut point.cache, &mut fallback);
+                point.fd = (!zero).then_some(d);
+                d
+            }
+        },
+        CellTangent::Blend {
+            sliding,
+            weight,
+            per_iteration,
+        } => match (point.fd, per_iteration || zero) {
+            (Some(d), false) => d,
+            _ => {
+                let r = relaxed_or_affine(trial, sliding, &mut point.cache, &mut fallback);
+                let d = r * (1.0 - weight) + homogenize::tangent(trial) * weight;
+                point.fd = (!zero).then_some(d);
+                d
+            }
+        },
         CellTangent::FiniteDifference {
             perturbation,
             per_iteration,

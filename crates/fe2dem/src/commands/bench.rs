@@ -35,6 +35,7 @@ pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
             threads,
         } => bench_dem(packing, material, steps, threads),
         BenchCommand::Fem { repeats } => bench_fem(repeats),
+        BenchCommand::Tangent { repeats } => bench_tangent(repeats),
         BenchCommand::Noise {
             run_dir,
             iterations,
@@ -254,7 +255,78 @@ fn bench_noise(
             r.change / (r.eps * probe.force_ratio).max(1e-300)
         );
     }
-    let floor = probe.rows.first().map(|r| r.change).unwrap_or(f64::NAN);
+    // What a smooth response cannot explain: the change beyond twice the
+    // linear prediction ε‖R‖, largest over ε.
+    let floor = probe
+        .rows
+        .iter()
+        .map(|r| (r.change - 2.0 * r.eps * probe.force_ratio).max(0.0))
+        .fold(0.0, f64::max);
     println!("noise-floor: {floor:.4e}");
+    Ok(())
+}
+
+fn bench_tangent(repeats: usize) -> anyhow::Result<()> {
+    use dem::tangent::{RelaxedTangent, SlidingRule, TangentCache};
+    if repeats == 0 {
+        return Err(super::bad("--repeats must be at least 1"));
+    }
+    let committed = reference_cell()?;
+    let grad = Matrix2::new(0.0, 0.0, 0.0, -1e-3);
+    let mut trial = committed.clone();
+    let mut st = Stepper::new();
+    let time = |f: &mut dyn FnMut()| {
+        f();
+        let t0 = Instant::now();
+        for _ in 0..repeats {
+            f();
+        }
+        t0.elapsed().as_secs_f64() / repeats as f64 * 1e6
+    };
+    let mut n = 0;
+    let eval_us = time(&mut || {
+        trial.restore_from(&committed);
+        n = st.apply_increment(&mut trial, &grad);
+    });
+    let mut d = nalgebra::Matrix4::zeros();
+    let affine_us = time(&mut || d = dem::homogenize::tangent(&trial));
+    let mut ws = RelaxedTangent::new();
+    let mut cache = TangentCache::new();
+    let mut fail = None;
+    let mut relaxed = |rule: SlidingRule, cache: &mut TangentCache, fresh: bool| {
+        let mut fresh_cache = TangentCache::new();
+        let c = if fresh { &mut fresh_cache } else { cache };
+        if let Err(e) = ws.compute(&trial, rule, c) {
+            fail = Some(e);
+        }
+    };
+    let free_us = time(&mut || relaxed(SlidingRule::Free, &mut cache, false));
+    let free_cold_us = time(&mut || relaxed(SlidingRule::Free, &mut cache, true));
+    let mut cache_c = TangentCache::new();
+    let coulomb_us = time(&mut || relaxed(SlidingRule::Coulomb, &mut cache_c, false));
+    if let Some(e) = fail {
+        return Err(anyhow::anyhow!("{e}"));
+    }
+    println!(
+        "reference cell ({} disks), one evaluation = restore + {n} DEM steps: {eval_us:.0} us",
+        committed.len()
+    );
+    println!(
+        "affine tangent: {affine_us:.1} us ({:.2} % of an evaluation)",
+        100.0 * affine_us / eval_us
+    );
+    println!(
+        "relaxed, free sliding, symbolic analysis reused: {free_us:.0} us ({:.1} %)",
+        100.0 * free_us / eval_us
+    );
+    println!(
+        "relaxed, free sliding, symbolic analysis each call: {free_cold_us:.0} us ({:.1} %)",
+        100.0 * free_cold_us / eval_us
+    );
+    println!(
+        "relaxed, Coulomb slider (LU), symbolic reused: {coulomb_us:.0} us ({:.1} %)",
+        100.0 * coulomb_us / eval_us
+    );
+    println!("relaxed-tangent-share: {:.4}", free_us / eval_us);
     Ok(())
 }
