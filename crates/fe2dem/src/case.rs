@@ -169,9 +169,9 @@ pub struct NewtonTable {
     pub tolerance: f64,
     /// `force_tolerance` of the force ratio (default 1e-2).
     pub force_tolerance: f64,
-    /// `max_iterations` per (sub-)step before it is cut.
+    /// `max_iterations` per (sub-)step before it is cut (default 10).
     pub max_iterations: usize,
-    /// `max_cuts`: the smallest sub-step is 2^−max_cuts of a step.
+    /// `max_cuts`: the smallest sub-step is 2^−max_cuts of a step (default 4).
     pub max_cuts: usize,
     /// `aitken`: Aitken relaxation of the Newton corrections (default true:
     /// the cells' affine tangent is several times stiffer than the cells
@@ -218,8 +218,12 @@ pub struct NewtonTable {
     /// most 2 extra evaluations). Default false.
     pub line_search: bool,
     /// `secant_floor`: the secant stiffness along a probed direction is kept
-    /// at or above this fraction of the cell's affine one (default 0.05).
+    /// at or above this fraction of the base tangent's (default 0.05;
+    /// negative values let the secant follow a softening cell).
     pub secant_floor: f64,
+    /// `secant_base`: the cell tangent the secant updates start from and
+    /// floor against: "affine" (default) or "relaxed".
+    pub secant_base: SecantBase,
     /// `secant_min_step`: a probe shorter than this fraction of |∇Δu| does not
     /// update the secant (default 0.1: shorter ones measure DEM noise).
     pub secant_min_step: f64,
@@ -240,6 +244,16 @@ pub enum TangentKind {
     Fd,
     /// Broyden secant updates per Gauss point.
     Secant,
+}
+
+/// Base tangent of the secant updates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SecantBase {
+    /// The affine tangent.
+    Affine,
+    /// The relaxed tangent.
+    Relaxed,
 }
 
 /// Sliding contacts in the relaxed tangent.
@@ -278,8 +292,8 @@ impl Default for NewtonTable {
             criterion: CriterionKind::Force,
             tolerance: 1e-2,
             force_tolerance: 1e-2,
-            max_iterations: 25,
-            max_cuts: 6,
+            max_iterations: 10,
+            max_cuts: 4,
             aitken: true,
             accept_unconverged: false,
             tangent: TangentKind::Relaxed,
@@ -290,6 +304,7 @@ impl Default for NewtonTable {
             step_rule: StepRuleKind::PerAttempt,
             line_search: false,
             secant_floor: 0.05,
+            secant_base: SecantBase::Affine,
             secant_min_step: 0.1,
         }
     }
@@ -665,7 +680,12 @@ impl Case {
         };
         multiscale::CellOptions {
             tangent: match n.tangent {
-                TangentKind::Affine | TangentKind::Secant => CellTangent::Affine,
+                TangentKind::Affine => CellTangent::Affine,
+                TangentKind::Secant if n.secant_base == SecantBase::Affine => CellTangent::Affine,
+                TangentKind::Secant => CellTangent::Relaxed {
+                    sliding,
+                    per_iteration: n.tangent_every == FdEvery::Iteration,
+                },
                 TangentKind::Relaxed => CellTangent::Relaxed {
                     sliding,
                     per_iteration: n.tangent_every == FdEvery::Iteration,

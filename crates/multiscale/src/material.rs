@@ -58,11 +58,10 @@ thread_local! {
 }
 
 /// How the cells' tangent D is computed (`docs/model.md`, "Cell tangents").
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum CellTangent {
     /// The affine contact-stiffness tangent ([`homogenize::tangent`]): every
     /// force-carrying contact at k_n and k_t, no disk relaxes. An upper bound.
-    #[default]
     Affine,
     /// The quasi-static stiffness of the contact network with the disks'
     /// fluctuations condensed out ([`RelaxedTangent`]). By default computed
@@ -101,17 +100,28 @@ pub enum CellTangent {
     },
 }
 
+/// The default (the Newton study's choice, `docs/model.md`): relaxed, free
+/// sliding, once per sub-step attempt.
+impl Default for CellTangent {
+    fn default() -> Self {
+        CellTangent::Relaxed {
+            sliding: SlidingRule::Free,
+            per_iteration: false,
+        }
+    }
+}
+
 /// How many DEM steps an evaluation takes.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum StepRule {
     /// n = max(⌊steps_per_strain · max|G_ij|⌋, 2) from every iterate's G: the
     /// count jumps by one between neighbouring iterates.
-    #[default]
     PerIteration,
     /// n from the first evaluation of a sub-step attempt, kept for the
     /// attempt's later iterations; re-fixed only where the per-iteration rule
     /// would take more than twice as many steps (a cell whose increment has
-    /// grown that much would otherwise be strained too fast).
+    /// grown that much would otherwise be strained too fast). The default.
+    #[default]
     PerAttempt,
 }
 

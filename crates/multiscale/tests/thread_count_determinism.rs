@@ -6,9 +6,17 @@
 
 mod common;
 
-use multiscale::{BiaxialConfig, BiaxialRun, GaussianField, Heterogeneity, run_biaxial};
+use dem::tangent::SlidingRule;
+use multiscale::{
+    BiaxialConfig, BiaxialRun, CellOptions, CellTangent, GaussianField, Heterogeneity, StepRule,
+    run_biaxial,
+};
 
 fn run(threads: usize) -> BiaxialRun {
+    run_with(threads, CellOptions::default())
+}
+
+fn run_with(threads: usize, cells: CellOptions) -> BiaxialRun {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -27,6 +35,7 @@ fn run(threads: usize) -> BiaxialRun {
             spacing: None,
         }),
         hydrostatic_to: None,
+        cells,
         ..BiaxialConfig::default()
     };
     pool.install(|| {
@@ -61,6 +70,29 @@ fn row_bits(r: &multiscale::StepRow) -> Vec<u64> {
         r.dem_steps,
     ]);
     v
+}
+
+#[test]
+fn relaxed_and_fd_tangents_with_the_per_attempt_rule_give_identical_bits() {
+    // The relaxed tangent's per-cell symbolic cache and per-thread
+    // workspaces, and the FD probes' per-thread cell, hold no state.
+    for tangent in [
+        CellTangent::Relaxed {
+            sliding: SlidingRule::Coulomb,
+            per_iteration: false,
+        },
+        CellTangent::FiniteDifference {
+            perturbation: 0.1,
+            per_iteration: false,
+        },
+    ] {
+        let cells = CellOptions {
+            tangent,
+            steps: StepRule::PerAttempt,
+        };
+        let a = run_with(1, cells);
+        compare(&a, &run_with(2, cells));
+    }
 }
 
 #[test]
