@@ -204,9 +204,11 @@ pub struct NewtonTable {
     /// `fd_perturbation`: the finite-difference step as a fraction of the
     /// Gauss point's max|∇Δu_ij|, in (1e-6, 1] (default 0.1).
     pub fd_perturbation: f64,
-    /// `tangent_every`: "attempt" (the relaxed, blend or FD tangent of the
-    /// first iteration of a sub-step is reused by its later iterations;
-    /// default) or "iteration" (recomputed at every evaluation).
+    /// `tangent_every`: "iteration" (the relaxed, blend or FD tangent is
+    /// recomputed at every evaluation; default: past the peak it leaves 4
+    /// demo steps above 1e-2 against 9 for "attempt") or "attempt" (the
+    /// tangent of the first iteration of a sub-step is reused by its later
+    /// iterations: cheaper per iteration).
     pub tangent_every: FdEvery,
     /// `step_rule`: DEM steps per cell evaluation: "per_iteration"
     /// (n = max(⌊steps_per_strain·max|∇Δu|⌋, 2) from every iterate) or
@@ -300,7 +302,7 @@ impl Default for NewtonTable {
             sliding: SlidingKind::Free,
             blend_weight: 0.15,
             fd_perturbation: 0.1,
-            tangent_every: FdEvery::Attempt,
+            tangent_every: FdEvery::Iteration,
             step_rule: StepRuleKind::PerAttempt,
             line_search: false,
             secant_floor: 0.05,

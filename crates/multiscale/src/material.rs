@@ -64,10 +64,10 @@ pub enum CellTangent {
     /// force-carrying contact at k_n and k_t, no disk relaxes. An upper bound.
     Affine,
     /// The quasi-static stiffness of the contact network with the disks'
-    /// fluctuations condensed out ([`RelaxedTangent`]). By default computed
-    /// at the first evaluation of a sub-step attempt and reused by its later
-    /// iterations: one sparse factorisation costs about half a cell
-    /// evaluation (measured by `fe2dem bench tangent`).
+    /// fluctuations condensed out ([`RelaxedTangent`]), at every evaluation
+    /// or once per sub-step attempt (reused by its later iterations: one
+    /// sparse factorisation costs about 0.6 of a cell evaluation, measured
+    /// by `fe2dem bench tangent`).
     Relaxed {
         /// Tangential stiffness of sliding contacts.
         sliding: SlidingRule,
@@ -100,13 +100,13 @@ pub enum CellTangent {
     },
 }
 
-/// The default (the Newton study's choice, `docs/model.md`): relaxed, free
-/// sliding, once per sub-step attempt.
+/// The default (the Newton study's choice, `docs/newton_study.md`):
+/// relaxed, free sliding, at every evaluation.
 impl Default for CellTangent {
     fn default() -> Self {
         CellTangent::Relaxed {
             sliding: SlidingRule::Free,
-            per_iteration: false,
+            per_iteration: true,
         }
     }
 }
