@@ -323,6 +323,8 @@ impl RelaxedTangent {
     /// The relaxed tangent of `rve` at its current state. `cache` holds the
     /// symbolic analysis of this cell's pattern (pass the same cache for the
     /// same cell).
+    // Index loops mirror the matrix algebra (B_fᵀ K_c B_f, K_c B_a) here.
+    #[allow(clippy::needless_range_loop)]
     pub fn compute(
         &mut self,
         rve: &Rve,

@@ -230,7 +230,7 @@ fn breaking_cells_replay_bitwise() {
 }
 
 /// The solver's first evaluation at ∇Δu = 0 gives the template's stress
-/// and tangent back exactly (no DEM step), so the specimen starts in
+/// and (relaxed) tangent back exactly (no DEM step), so the specimen starts in
 /// equilibrium and a restart reads the committed response bitwise.
 #[test]
 fn zero_increment_returns_the_consolidated_stress() {
@@ -238,9 +238,17 @@ fn zero_increment_returns_the_consolidated_stress() {
     let mut mat = DemMaterial::new(vec![template.clone(); 3]);
     let mut out = vec![MaterialResponse::zeros(); 3];
     mat.evaluate(&[Matrix2::zeros(); 3], &mut out).unwrap();
+    // The default cell tangent is the relaxed one, of the committed cell.
+    let relaxed = dem::tangent::RelaxedTangent::new()
+        .compute(
+            template,
+            dem::tangent::SlidingRule::Free,
+            &mut dem::tangent::TangentCache::new(),
+        )
+        .unwrap();
     for r in &out {
         assert_eq!(r.stress, -homogenize::stress(template));
-        assert_eq!(r.tangent, homogenize::tangent(template));
+        assert_eq!(r.tangent, relaxed);
     }
     assert_eq!(mat.last_evaluation_steps(), &[0, 0, 0]);
     mat.commit();
