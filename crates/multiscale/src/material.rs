@@ -205,6 +205,10 @@ fn relaxed_or_affine(
     }
 }
 
+/// Largest |∇Δu_ij| a cell is evaluated at: beyond it the material
+/// reports a failure and the Newton driver cuts the step.
+pub const MAX_INCREMENT: f64 = 0.05;
+
 /// Symmetric part of a 2×2 matrix.
 fn sym(g: &Matrix2<f64>) -> Matrix2<f64> {
     0.5 * (g + g.transpose())
@@ -561,6 +565,22 @@ impl BatchMaterial for DemMaterial {
     ) -> Result<(), MaterialError> {
         let n = self.state.len();
         check_batch(n, grad_du, out)?;
+        // A trial increment this large is a diverged iterate, not a load
+        // step (whose increments are ~1e-3): refuse it before the cells
+        // would be run for max|G|·steps_per_strain DEM steps.
+        if let Some((g, m)) = grad_du
+            .iter()
+            .map(|m| m.iter().fold(0.0f64, |a, v| a.max(v.abs())))
+            .enumerate()
+            .find(|(_, m)| !(*m <= MAX_INCREMENT))
+        {
+            return Err(MaterialError::Failed {
+                gauss_point: g,
+                reason: format!(
+                    "trial increment max|∇Δu| = {m:.3e} exceeds {MAX_INCREMENT} (a diverged Newton iterate)"
+                ),
+            });
+        }
         let t0 = std::time::Instant::now();
         self.trial_ready = false;
         if self.trial.len() != n {
