@@ -20,7 +20,15 @@
 //! contacts (D_aa = 0) is compressed (or expanded) at `max_rate`. The affine
 //! stiffness is an upper bound of the relaxed one, so the correction is
 //! conservative: the servo approaches its target from one side instead of
-//! overshooting. Off-diagonal L is zero (shear is not controlled, as in YADE).
+//! overshooting. Off-diagonal L is zero (shear is not controlled, as in
+//! YADE) unless [`ServoSettings::relax_shear`] is set: then the shear stress
+//! is driven to zero as well, by a symmetric shear rate L_xy = L_yx = l
+//! (no spin) with Δσ_xy = −(D_xy,xy + D_xy,yx) l τ asked to remove the
+//! fraction `gain` of σ_xy per update (bounded by `max_rate`), and the
+//! convergence test also asks |σ_xy| / max(|σ*|, `stress_floor`) <
+//! `tol_stress`, σ* the largest |target|. A prepared cell otherwise keeps
+//! the shear stress its random packing happened to lock in (8 % of p
+//! measured on a type-A cell).
 //!
 //! A servo run converges when the largest relative stress error of the
 //! stress-controlled axes, |e_a| / max(|σ*_a|, `stress_floor`), is below
@@ -68,6 +76,10 @@ pub struct ServoSettings {
     /// is added to the error (0 = proportional only). Removes the lag of
     /// mixed control under a constant axial rate; bounded to ±`target`/10.
     pub integral: f64,
+    /// Drive σ_xy to zero too (see the module documentation). Off by
+    /// default, as in YADE's `PeriTriaxController`.
+    #[serde(default)]
+    pub relax_shear: bool,
 }
 
 impl Default for ServoSettings {
@@ -82,6 +94,7 @@ impl Default for ServoSettings {
             max_steps: 5_000_000,
             stress_floor: 1e4,
             integral: 0.0,
+            relax_shear: false,
         }
     }
 }
@@ -209,6 +222,8 @@ pub struct Controller {
     pub settings: ServoSettings,
     /// Normal block of the affine stiffness, D_ab = D_aa,bb (Pa).
     stiff: Matrix2<f64>,
+    /// Shear stiffness D_xy,xy + D_xy,yx (Pa).
+    shear_stiff: f64,
     /// Updates done.
     updates: u64,
     /// Steps since the last update.
@@ -226,6 +241,7 @@ impl Controller {
             axes,
             settings,
             stiff: Matrix2::zeros(),
+            shear_stiff: 0.0,
             updates: 0,
             since: 0,
             last_stress: Matrix2::zeros(),
@@ -254,6 +270,14 @@ impl Controller {
                 e = e.max((t - s[(a, a)]).abs() / t.abs().max(self.settings.stress_floor));
             }
         }
+        if self.settings.relax_shear {
+            let scale = self
+                .targets()
+                .iter()
+                .flatten()
+                .fold(self.settings.stress_floor, |m, t| m.max(t.abs()));
+            e = e.max(0.5 * (s[(0, 1)] + s[(1, 0)]).abs() / scale);
+        }
         e
     }
 
@@ -263,6 +287,7 @@ impl Controller {
         if self.updates.is_multiple_of(self.settings.tangent_every) {
             let d = homogenize::tangent(rve);
             self.stiff = Matrix2::new(d[(0, 0)], d[(0, 3)], d[(3, 0)], d[(3, 3)]);
+            self.shear_stiff = d[(1, 1)] + d[(1, 2)];
         }
         self.updates += 1;
         self.since = 0;
@@ -331,7 +356,17 @@ impl Controller {
                 l[a] = l[a].clamp(-vmax, vmax);
             }
         }
-        rve.cell.vel_grad = Matrix2::new(l[0], 0.0, 0.0, l[1]);
+        let mut lxy = 0.0;
+        if self.settings.relax_shear {
+            let sxy = 0.5 * (s[(0, 1)] + s[(1, 0)]);
+            lxy = if self.shear_stiff > 0.0 {
+                gain * sxy / (self.shear_stiff * tau)
+            } else {
+                0.0
+            };
+            lxy = lxy.clamp(-vmax, vmax);
+        }
+        rve.cell.vel_grad = Matrix2::new(l[0], lxy, lxy, l[1]);
         s
     }
 

@@ -18,6 +18,7 @@ pub mod labtest;
 pub mod laws;
 pub mod material;
 pub mod neighbor;
+pub mod onset;
 pub mod packing;
 pub mod particles;
 pub mod prepare;

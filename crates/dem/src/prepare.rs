@@ -162,6 +162,15 @@ impl Recipe {
         }
     }
 
+    /// The calibrated recipe of `kind` (see `cases/README.md` for the
+    /// measurements): the recipe of [`Recipe::new`] with the shear stress
+    /// relaxed by the servo in every stage and the knobs below.
+    pub fn calibrated(kind: CellType, pressure: f64, seed: u64) -> Self {
+        let mut r = Recipe::new(kind, pressure, seed);
+        r.servo.relax_shear = true;
+        r
+    }
+
     /// Check every knob's range; returns the reason on failure.
     pub fn validate(&self) -> Result<(), String> {
         let r = self;

@@ -40,6 +40,11 @@ pub struct PrepareArgs {
     /// Print the summary as one JSON object on stdout.
     #[arg(long)]
     pub json: bool,
+    /// The calibrated recipe of the type (`dem::prepare::Recipe::calibrated`:
+    /// Table 2 and the single-cell P* over seeds 1–5, σ_xy relaxed) instead
+    /// of the original defaults; the knobs below still override it.
+    #[arg(long)]
+    pub calibrated: bool,
 }
 
 /// The recipe knobs of `rve prepare`.
@@ -87,6 +92,10 @@ pub struct RecipeKnobs {
     /// Servo: step budget per stage (default 3e6).
     #[arg(long)]
     pub max_steps: Option<u64>,
+    /// Servo: drive the shear stress σ_xy to zero as well (`true`/`false`;
+    /// default false, true with `--calibrated`).
+    #[arg(long)]
+    pub relax_shear: Option<bool>,
 }
 
 /// `rve test …`
@@ -234,7 +243,11 @@ pub fn prepare(a: PrepareArgs) -> anyhow::Result<()> {
         crate::cli::RveType::A => CellType::A,
         crate::cli::RveType::B => CellType::B,
     };
-    let mut r = Recipe::new(kind, a.pressure, a.seed);
+    let mut r = if a.calibrated {
+        Recipe::calibrated(kind, a.pressure, a.seed)
+    } else {
+        Recipe::new(kind, a.pressure, a.seed)
+    };
     if let Some(m) = &a.material {
         let m = read_material(m, None)?;
         r.material = m.material;
@@ -261,6 +274,7 @@ pub fn prepare(a: PrepareArgs) -> anyhow::Result<()> {
     set!(servo.max_rate = a.knobs.max_rate);
     set!(servo.gain = a.knobs.gain);
     set!(servo.max_steps = a.knobs.max_steps);
+    set!(servo.relax_shear = a.knobs.relax_shear);
     r.validate().map_err(bad)?;
     let t0 = Instant::now();
     let (mut rve, report) = dem::prepare::prepare(&r, &mut |m| tracing::info!("{m}"))
