@@ -10,11 +10,13 @@
 //! start that are broken now.
 //!
 //! **P\* (isotropic knee).** The test loads in equal pressure increments,
-//! each converged by the servo. For increment k its secant bulk modulus is
-//! K_k = Δp/Δε_v. P\* is the pressure at the start of the first increment
-//! (after at least two) whose K_k is below `knee_ratio` (default ½) of the
-//! largest modulus of the increments before it: the pressure where pore
-//! collapse sets in and the cell suddenly softens.
+//! each converged by the servo. P\* is the knee of p against the porosity
+//! reduction by the offset rule of [`crate::onset::knee`] (inelastic
+//! porosity reduction `knee_offset`, default 0.005): the pressure where
+//! pore collapse sets in, robust to the bursts of a single cell. The
+//! former rule (the first increment whose secant modulus Δp/Δε_v falls
+//! below ½ of the largest before it) is kept as [`knee`]; it stops at the
+//! first burst.
 //!
 //! **C\* (biaxial yield).** The porosity reduction Δn = n_0 − n of the test
 //! is compared, at the same mean stress p, with a reference: the
@@ -167,12 +169,12 @@ pub struct IsoOptions {
     pub increments: usize,
     /// Servo settings of each increment.
     pub servo: ServoSettings,
-    /// P*: the modulus ratio of the knee criterion.
-    pub knee_ratio: f64,
+    /// P*: the inelastic porosity reduction of the offset rule.
+    pub knee_offset: f64,
 }
 
 impl IsoOptions {
-    /// Defaults: 50 increments, unbalanced tolerance 1e-2, knee ratio ½.
+    /// Defaults: 50 increments, unbalanced tolerance 1e-2, knee offset 0.005.
     pub fn new(p_max: f64) -> Self {
         IsoOptions {
             p_max,
@@ -182,7 +184,7 @@ impl IsoOptions {
                 max_steps: 2_000_000,
                 ..ServoSettings::default()
             },
-            knee_ratio: 0.5,
+            knee_offset: crate::onset::KneeRule::default().offset,
         }
     }
 }
@@ -224,7 +226,7 @@ pub fn isotropic(rve: &mut Rve, opts: &IsoOptions, log: &mut dyn FnMut(&str)) ->
             }
         }
     }
-    let p_star = knee(&rows, opts.knee_ratio);
+    let p_star = iso_knee(&rows, opts.knee_offset).map(|k| k.p_star);
     IsoResult {
         rows,
         p_star,
@@ -232,7 +234,23 @@ pub fn isotropic(rve: &mut Rve, opts: &IsoOptions, log: &mut dyn FnMut(&str)) ->
     }
 }
 
-/// The knee P* of an isotropic curve (see the module documentation).
+/// The offset knee of an isotropic curve ([`crate::onset::knee`] on p
+/// against n₀ − n, offset `offset`); None without a knee or with too few rows.
+pub fn iso_knee(rows: &[Row], offset: f64) -> Option<crate::onset::Knee> {
+    let n0 = rows.first()?.porosity;
+    let p: Vec<f64> = rows.iter().map(|r| r.p).collect();
+    let dn: Vec<f64> = rows.iter().map(|r| n0 - r.porosity).collect();
+    let rule = crate::onset::KneeRule {
+        offset,
+        ..Default::default()
+    };
+    crate::onset::knee(&p, &dn, &rule).ok().flatten()
+}
+
+/// The former knee rule: the pressure at the start of the first increment
+/// (after at least two) whose secant bulk modulus Δp/Δε_v is below `ratio`
+/// × the largest before it. Stops at the first burst of a single cell;
+/// [`iso_knee`] replaces it.
 pub fn knee(rows: &[Row], ratio: f64) -> Option<f64> {
     let mut kmax: f64 = 0.0;
     for k in 1..rows.len() {

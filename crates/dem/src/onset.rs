@@ -11,18 +11,22 @@
 //! burst under strain control becomes a flat step, as under pressure
 //! control, and an elastic rebound of Δn does not count as dilation.
 //!
-//! **P\* (knee).** A continuous two-segment line p = a + b₁ Δn̂ + b₂ (Δn̂ − x_b)₊
-//! is fitted to the envelope by least squares in p, the break x_b tried at
-//! every row with at least [`KneeRule::min_side`] rows on each side; the
-//! break with the least squared residual wins. P\* is the fitted p at the
-//! break, a + b₁ x_b (the meeting point of the two lines). The break is a
-//! knee only if the cell softens there: b₁ > 0 and the slope after,
-//! b₁ + b₂, is at most [`KneeRule::max_softening`] (½) × b₁; otherwise
-//! there is none. The fit takes the whole curve, so a test should stop
-//! after the collapse but before the cell hardens again (p_max ≈ 1.5 P\*).
-//! A least-squares break moves by a fraction of a step when bursts smaller
-//! than the collapse precede it, where a first-increment rule stops at the
-//! first burst; `tests/onset.rs` measures how much on synthetic staircases.
+//! **P\* (knee).** The elastic compliance c_e of the curve is the median
+//! of the increment compliances (Δn̂_k − Δn̂_{k−1}) / (p̂_k − p̂_{k−1}) over
+//! the first third of the increments (at least [`KneeRule::min_elastic`]):
+//! a burst is one increment among many, so the median is that of the
+//! elastic increments. The inelastic porosity reduction is
+//! Δn_in,k = Δn̂_k − c_e (p̂_k − p̂_0), and P\* is the p̂ at which Δn_in first
+//! reaches the offset [`KneeRule::offset`] (0.005, about ¾ of the porosity
+//! of one placeholder pore, π (15 mm)² / A ≈ 0.007 in a type-A cell),
+//! interpolated linearly in p̂ between the two rows around the crossing.
+//! This is an offset yield (as the 0.2 % proof stress): bursts that
+//! together release less than the offset do not count, however many, and
+//! the cell may harden again after the collapse without moving P\*. On a
+//! curve with a sharp knee and a soft branch of compliance R c_e, the
+//! offset puts P\* later than the knee by offset / (c_e (R − 1)) in p
+//! (0.2 MPa for c_e = 1.3e-9 /Pa, R = 20). The test must stay before the
+//! knee for its first third of increments.
 //!
 //! **C\* (departure).** The hydrostatic curve of the same cell, (p_h, Δn_h),
 //! must start at or below the test's initial p₀ (else
@@ -44,18 +48,17 @@ use std::fmt;
 /// Settings of the knee rule (see the module documentation).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct KneeRule {
-    /// The slope of p over Δn after the break must be at most this
-    /// fraction of the slope before it.
-    pub max_softening: f64,
-    /// Rows on each side of the break, at least.
-    pub min_side: usize,
+    /// Inelastic porosity reduction that marks P*.
+    pub offset: f64,
+    /// Increments of the elastic median, at least.
+    pub min_elastic: usize,
 }
 
 impl Default for KneeRule {
     fn default() -> Self {
         KneeRule {
-            max_softening: 0.5,
-            min_side: 3,
+            offset: 0.005,
+            min_elastic: 3,
         }
     }
 }
@@ -63,16 +66,12 @@ impl Default for KneeRule {
 /// A knee found by [`knee`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Knee {
-    /// The row at the break.
+    /// The first row at or past the crossing.
     pub index: usize,
-    /// P*: the fitted p at the break (Pa).
+    /// P* (Pa).
     pub p_star: f64,
-    /// Δn at the break.
-    pub dn_star: f64,
-    /// dp/dΔn before the break (Pa).
-    pub slope_before: f64,
-    /// dp/dΔn after the break (Pa).
-    pub slope_after: f64,
+    /// Elastic compliance c_e (1/Pa).
+    pub compliance: f64,
 }
 
 /// Settings of the departure rule (see the module documentation).
@@ -160,80 +159,44 @@ fn check(p: &[f64], dn: &[f64], min: usize) -> Result<(), OnsetError> {
     Ok(())
 }
 
-/// Solve the 3 × 3 symmetric system `a x = b` (Cramer); None if singular.
-fn solve3(a: [[f64; 3]; 3], b: [f64; 3]) -> Option<[f64; 3]> {
-    let det = |m: [[f64; 3]; 3]| {
-        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
-            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
-            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
-    };
-    let d = det(a);
-    let scale = a[0][0] * a[1][1] * a[2][2];
-    if !(d.abs() > 1e-12 * scale.abs()) {
-        return None;
-    }
-    let mut x = [0.0; 3];
-    for (c, xc) in x.iter_mut().enumerate() {
-        let mut m = a;
-        for r in 0..3 {
-            m[r][c] = b[r];
-        }
-        *xc = det(m) / d;
-    }
-    Some(x)
-}
-
 /// The knee P* of a hydrostatic curve (see the module documentation).
-/// `Ok(None)`: the curve does not soften by the rule's factor anywhere.
+/// `Ok(None)`: the inelastic porosity reduction never reaches the offset.
 pub fn knee(p: &[f64], dn: &[f64], rule: &KneeRule) -> Result<Option<Knee>, OnsetError> {
-    let side = rule.min_side.max(2);
-    check(p, dn, 2 * side + 1)?;
+    let me = rule.min_elastic.max(1);
+    check(p, dn, 3 * me + 1)?;
     let (pe, de) = envelope(p, dn);
     let n = pe.len();
-    // Scale both axes to O(1) for the normal equations.
-    let (p0, d0) = (pe[0], de[0]);
-    let ps = (pe[n - 1] - p0).abs().max(1e-300);
-    let ds = (de[n - 1] - d0).abs().max(1e-300);
-    let x: Vec<f64> = de.iter().map(|v| (v - d0) / ds).collect();
-    let y: Vec<f64> = pe.iter().map(|v| (v - p0) / ps).collect();
-    let mut best: Option<(f64, usize, [f64; 3])> = None;
-    for b in side..n - side {
-        let xb = x[b];
-        // Rows with the same Δn as the break on both sides make the
-        // hinge column degenerate; the solver rejects those.
-        let mut a = [[0.0; 3]; 3];
-        let mut r = [0.0; 3];
-        for k in 0..n {
-            let f = [1.0, x[k], (x[k] - xb).max(0.0)];
-            for i in 0..3 {
-                for j in 0..3 {
-                    a[i][j] += f[i] * f[j];
-                }
-                r[i] += f[i] * y[k];
-            }
-        }
-        let Some(c) = solve3(a, r) else { continue };
-        let sse: f64 = (0..n)
-            .map(|k| (y[k] - c[0] - c[1] * x[k] - c[2] * (x[k] - xb).max(0.0)).powi(2))
-            .sum();
-        if best.is_none_or(|bb| sse < bb.0) {
-            best = Some((sse, b, c));
-        }
+    let mut c: Vec<f64> = (1..=((n - 1) / 3).max(me))
+        .filter(|&k| pe[k] > pe[k - 1])
+        .map(|k| (de[k] - de[k - 1]) / (pe[k] - pe[k - 1]))
+        .collect();
+    if c.len() < me {
+        return Err(OnsetError::Curve(format!(
+            "{} increments of rising p in the first third, at least {me} needed",
+            c.len()
+        )));
     }
-    let Some((_, b, c)) = best else {
+    c.sort_by(f64::total_cmp);
+    let m = c.len();
+    let ce = if m % 2 == 1 {
+        c[m / 2]
+    } else {
+        0.5 * (c[m / 2 - 1] + c[m / 2])
+    };
+    let inel = |k: usize| (de[k] - de[0]) - ce * (pe[k] - pe[0]);
+    let Some(k) = (1..n).find(|&k| inel(k) >= rule.offset) else {
         return Ok(None);
     };
-    let (s1, s2) = (c[1], c[1] + c[2]);
-    if !(s1 > 0.0 && s2 <= rule.max_softening * s1) {
-        return Ok(None);
-    }
-    let to_pa = ps / ds;
+    let (a, b) = (inel(k - 1), inel(k));
+    let t = if b > a {
+        ((rule.offset - a) / (b - a)).clamp(0.0, 1.0)
+    } else {
+        1.0
+    };
     Ok(Some(Knee {
-        index: b,
-        p_star: p0 + ps * (c[0] + c[1] * x[b]),
-        dn_star: de[b],
-        slope_before: s1 * to_pa,
-        slope_after: s2 * to_pa,
+        index: k,
+        p_star: pe[k - 1] + t * (pe[k] - pe[k - 1]),
+        compliance: ce,
     }))
 }
 

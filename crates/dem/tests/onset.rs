@@ -26,25 +26,32 @@ fn bilinear(p_star: f64) -> (Vec<f64>, Vec<f64>) {
     (p, dn)
 }
 
+/// Where the offset rule puts the knee of [`bilinear`]: past the knee by
+/// offset / (c_e (R − 1)), c_e = 1/(2 GPa), R = 20 (module documentation).
+fn offset_knee(p_star: f64) -> f64 {
+    p_star + 0.005 / (0.5e-9 * 19.0)
+}
+
 #[test]
-fn knee_of_a_sharp_bilinear_curve_is_exact() {
+fn knee_of_a_sharp_bilinear_curve() {
     let (p, dn) = bilinear(28.0 * MPA);
     let k = onset::knee(&p, &dn, &KneeRule::default())
         .unwrap()
         .expect("a knee");
-    // 28 MPa is a row (k = 30) and the curve is exactly two lines.
-    assert!((k.p_star - 28.0 * MPA).abs() < 1.0, "{k:?}");
-    assert_eq!(k.index, 30);
-    assert!((k.slope_before - 2e9).abs() < 1e3 && (k.slope_after - 0.1e9).abs() < 1e3);
-    // Between rows (27.7 MPa): within a tenth of an increment.
+    // The curve is linear within the increment of the crossing, so the
+    // interpolation is exact: 28.526 MPa.
+    assert!((k.p_star - offset_knee(28.0 * MPA)).abs() < 1e3, "{k:?}");
+    assert!((k.compliance - 0.5e-9).abs() < 1e-18, "{k:?}");
+    // A knee between two rows (27.7 MPa).
     let (p, dn) = bilinear(27.7 * MPA);
     let k = onset::knee(&p, &dn, &KneeRule::default()).unwrap().unwrap();
-    assert!((k.p_star - 27.7 * MPA).abs() < 0.06 * MPA, "{k:?}");
+    assert!((k.p_star - offset_knee(27.7 * MPA)).abs() < 1e3, "{k:?}");
 }
 
 #[test]
-fn no_knee_without_softening() {
-    // Straight line, and a mild softening to 0.7 × the slope (rule: ½).
+fn no_knee_without_enough_inelastic_compaction() {
+    // Straight line, and a mild softening (to 0.7 × the modulus) from 30 to
+    // 40 MPa: 2.1e-3 of inelastic porosity reduction, under the 0.005 offset.
     let p: Vec<f64> = (0..=40).map(|k| 10.0 * MPA + MPA * k as f64).collect();
     let lin: Vec<f64> = p.iter().map(|x| (x - 10.0 * MPA) / 2e9).collect();
     assert_eq!(onset::knee(&p, &lin, &KneeRule::default()).unwrap(), None);
@@ -68,7 +75,7 @@ fn no_knee_without_softening() {
 }
 
 /// A staircase: the bilinear curve of knee 28 MPa, plus three early bursts
-/// (each 0.6 × the elastic Δn of an increment … 2 ×) before the knee, and
+/// (0.6, 2 and 1 × the elastic Δn of an increment) before the knee, and
 /// after it bursts of irregular size (the collapse proceeds in jumps).
 fn staircase() -> (Vec<f64>, Vec<f64>) {
     let (p, mut dn) = bilinear(28.0 * MPA);
@@ -99,12 +106,15 @@ fn knee_survives_a_staircase() {
     let k = onset::knee(&p, &dn, &KneeRule::default())
         .unwrap()
         .expect("a knee");
-    // The least-squares break stays within two increments (1.2 MPa) of the
-    // knee built in: the early bursts shift the elastic line, the uneven
-    // collapse moves the break by at most a step.
-    assert!((k.p_star - 28.0 * MPA).abs() < 1.2 * MPA, "{k:?}");
+    // The median ignores the bursts: the elastic compliance is exact.
+    assert!((k.compliance - 0.5e-9).abs() < 1e-18, "{k:?}");
+    // The early bursts (1.08e-3 together) stay under the offset; they and
+    // the uneven collapse move P* by less than one increment (0.6 MPa)
+    // from where the smooth curve has it.
+    assert!((k.p_star - offset_knee(28.0 * MPA)).abs() < 0.6 * MPA, "{k:?}");
     // The first-increment rule (secant modulus below ½ of the largest so
-    // far) stops at the first early burst, 13 MPa: why it was replaced.
+    // far) stops before the early burst at 17.2 MPa (the one of 2 × an
+    // elastic increment), at 16.6 MPa: why it was replaced.
     let rows: Vec<dem::labtest::Row> = p
         .iter()
         .zip(&dn)
@@ -127,7 +137,7 @@ fn knee_survives_a_staircase() {
         })
         .collect();
     let old = dem::labtest::knee(&rows, 0.5).unwrap();
-    assert!(old < 14.0 * MPA, "{old}");
+    assert!((old - 16.6 * MPA).abs() < 1.0, "{old}");
 }
 
 #[test]
@@ -156,7 +166,10 @@ fn knee_under_strain_control_with_pressure_drops() {
     let k = onset::knee(&p, &dn, &KneeRule::default())
         .unwrap()
         .expect("a knee");
-    assert!((k.p_star - 28.0 * MPA).abs() < 0.3 * MPA, "{k:?}");
+    // The envelope turns the drops into flat steps; the plateau rises at
+    // 0.1 GPa, so the offset is reached 0.526 MPa past the knee as for a
+    // pressure-controlled curve.
+    assert!((k.p_star - offset_knee(28.0 * MPA)).abs() < 0.05 * MPA, "{k:?}");
 }
 
 /// Hydrostatic reference from 1 MPa (2 GPa, knee at 28 MPa) in 0.5 MPa rows.

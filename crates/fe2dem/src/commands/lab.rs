@@ -134,10 +134,10 @@ pub struct IsoArgs {
     /// Servo: step budget per increment.
     #[arg(long, default_value_t = 2_000_000)]
     pub max_steps: u64,
-    /// P*: the first increment whose secant bulk modulus is below this
-    /// fraction of the largest before it.
-    #[arg(long, default_value_t = 0.5)]
-    pub knee_ratio: f64,
+    /// P*: the inelastic porosity reduction (beyond the elastic trend)
+    /// that marks the knee (`dem::onset::knee`).
+    #[arg(long, default_value_t = 0.005)]
+    pub knee_offset: f64,
 }
 
 /// Arguments of `rve test biaxial`.
@@ -356,7 +356,7 @@ fn isotropic(a: IsoArgs) -> anyhow::Result<()> {
     let mut rve = load_packing(&a.packing.packing, a.packing.material.as_deref())?;
     let mut o = labtest::IsoOptions::new(a.p_max);
     o.increments = a.increments;
-    o.knee_ratio = a.knee_ratio;
+    o.knee_offset = a.knee_offset;
     o.servo.tol_unbalanced = a.tol_unbalanced;
     o.servo.tol_stress = a.tol_stress;
     o.servo.max_rate = a.max_rate;
