@@ -18,10 +18,14 @@
 //! below ½ of the largest before it) is kept as [`knee`]; it stops at the
 //! first burst.
 //!
-//! **C\* (biaxial yield).** The porosity reduction Δn = n_0 − n of the test
-//! is compared, at the same mean stress p, with a reference: the
-//! hydrostatic curve of the same cell when one is given (its Δn shifted to
-//! start at the test's initial p), else the initial linear trend of Δn
+//! **C\* (biaxial yield).** With a hydrostatic curve of the same cell
+//! (starting at or below σ3), C\* is where the test's porosity reduction
+//! departs from it for good, by the rule of [`crate::onset::departure`]
+//! (`BiaxOptions::departure`), as the paper defines it (Fig. 9). Without
+//! one, the former rule below is used, and `rve envelope` runs the
+//! hydrostatic curve itself. Former rule: the porosity reduction Δn =
+//! n_0 − n of the test is compared, at the same mean stress p, with the
+//! initial linear trend of Δn
 //! versus p fitted (least squares, through the start point) to the rows
 //! before the first bond breaks (at least [`MIN_FIT_ROWS`] rows). C\* is
 //! the first row, searched from the first bond break on, where
@@ -304,6 +308,9 @@ pub struct BiaxOptions {
     pub threshold: f64,
     /// C* criterion: absolute threshold on the porosity deviation.
     pub abs_threshold: f64,
+    /// C* against a hydrostatic curve: the departure rule.
+    #[serde(default)]
+    pub departure: crate::onset::DepartureRule,
 }
 
 impl BiaxOptions {
@@ -323,6 +330,7 @@ impl BiaxOptions {
             consolidate: true,
             threshold: 0.1,
             abs_threshold: 2e-4,
+            departure: crate::onset::DepartureRule::default(),
         }
     }
 }
@@ -407,7 +415,16 @@ pub fn biaxial(
         }
     }
     rve.cell.vel_grad = Matrix2::zeros();
-    let yield_index = yield_point(&rows, hydrostatic, opts.threshold, opts.abs_threshold);
+    let yield_index = match hydrostatic {
+        Some(h) => match departure_point(&rows, h, &opts.departure) {
+            Ok(k) => k,
+            Err(e) => {
+                log(&format!("C*: {e}"));
+                None
+            }
+        },
+        None => yield_point(&rows, None, opts.threshold, opts.abs_threshold),
+    };
     Ok(BiaxResult {
         rows,
         consolidation,
@@ -415,6 +432,25 @@ pub fn biaxial(
         sigma3_error,
         steps,
     })
+}
+
+/// C* of a biaxial curve against a hydrostatic (p, porosity) curve by
+/// [`crate::onset::departure`]: the row index, None without a departure.
+pub fn departure_point(
+    rows: &[Row],
+    hydrostatic: &[(f64, f64)],
+    rule: &crate::onset::DepartureRule,
+) -> Result<Option<usize>, crate::onset::OnsetError> {
+    let Some(first) = rows.first() else {
+        return Ok(None);
+    };
+    let n0 = first.porosity;
+    let p: Vec<f64> = rows.iter().map(|r| r.p).collect();
+    let dn: Vec<f64> = rows.iter().map(|r| n0 - r.porosity).collect();
+    let nh0 = hydrostatic.first().map_or(0.0, |h| h.1);
+    let hp: Vec<f64> = hydrostatic.iter().map(|h| h.0).collect();
+    let hd: Vec<f64> = hydrostatic.iter().map(|h| nh0 - h.1).collect();
+    Ok(crate::onset::departure(&p, &dn, (&hp, &hd), rule)?.map(|d| d.index))
 }
 
 /// Rows of the linear fit of the C* criterion, at least.

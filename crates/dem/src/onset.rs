@@ -43,10 +43,11 @@
 //! unit p while it is intact) stays under the relative tolerance (¼).
 //! C\* is reported as (p̂_k, row k).
 
+use serde::{Deserialize, Serialize};
 use std::fmt;
 
 /// Settings of the knee rule (see the module documentation).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct KneeRule {
     /// Inelastic porosity reduction that marks P*.
     pub offset: f64,
@@ -75,7 +76,7 @@ pub struct Knee {
 }
 
 /// Settings of the departure rule (see the module documentation).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct DepartureRule {
     /// Relative tolerance on the excess porosity reduction.
     pub rel_tol: f64,

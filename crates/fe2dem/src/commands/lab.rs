@@ -166,15 +166,24 @@ pub struct BiaxArgs {
     #[arg(long, default_value_t = 1e-4)]
     pub record_every: f64,
     /// Hydrostatic curve of the same cell (a `curve.csv` of `rve test
-    /// isotropic`) for the C* criterion; default: the initial linear trend.
+    /// isotropic` starting at or below σ3): C* is where the test departs
+    /// from it (`dem::onset::departure`); without it, the former rule (the
+    /// test's own initial linear trend).
     #[arg(long)]
     pub hydrostatic: Option<PathBuf>,
-    /// C*: relative departure threshold.
+    /// C* without a hydrostatic curve: relative departure threshold.
     #[arg(long, default_value_t = 0.1)]
     pub threshold: f64,
-    /// C*: absolute departure threshold (porosity).
+    /// C* without a hydrostatic curve: absolute departure threshold (porosity).
     #[arg(long, default_value_t = 2e-4)]
     pub abs_threshold: f64,
+    /// C* against the hydrostatic curve: relative tolerance on the excess
+    /// porosity reduction.
+    #[arg(long, default_value_t = 0.25)]
+    pub rel_tol: f64,
+    /// C* against the hydrostatic curve: absolute tolerance (porosity).
+    #[arg(long, default_value_t = 5e-4)]
+    pub abs_tol: f64,
     /// Consolidation servo: unbalanced-force tolerance.
     #[arg(long, default_value_t = 1e-3)]
     pub tol_unbalanced: f64,
@@ -204,9 +213,21 @@ pub struct EnvelopeArgs {
     /// Axial strain rate (1/s).
     #[arg(long, default_value_t = 1.0)]
     pub rate: f64,
-    /// Hydrostatic curve of the same cell for the C* criterion.
+    /// Hydrostatic curve of the same cell for the C* criterion (starting
+    /// at or below the lowest σ3); without it the envelope runs one: the
+    /// cell brought to the lowest σ3, then compressed isotropically to
+    /// `--reference-p-max` (folder `hydrostatic/`).
     #[arg(long)]
     pub hydrostatic: Option<PathBuf>,
+    /// Final pressure of the hydrostatic reference the envelope runs (Pa).
+    #[arg(long, default_value_t = 40e6)]
+    pub reference_p_max: f64,
+    /// C* against the hydrostatic curve: relative tolerance.
+    #[arg(long, default_value_t = 0.25)]
+    pub rel_tol: f64,
+    /// C* against the hydrostatic curve: absolute tolerance (porosity).
+    #[arg(long, default_value_t = 5e-4)]
+    pub abs_tol: f64,
     /// Yield-line fit: `linear`, `bilinear` (two lines; P* from the
     /// high-p line) or `auto` (bilinear when it has a rising and a falling
     /// line and at least 5 points, else linear).
@@ -439,6 +460,19 @@ fn read_hydrostatic(path: &Path) -> anyhow::Result<Vec<(f64, f64)>> {
     Ok(out)
 }
 
+/// A hydrostatic reference must start at or below σ3 (within the servo's
+/// tolerance, 1e-3).
+fn check_reference_start(h: &[(f64, f64)], s3: f64) -> anyhow::Result<()> {
+    let start = h.iter().map(|r| r.0).fold(f64::INFINITY, f64::min);
+    if start > s3 * (1.0 + 1e-3) + 1.0 {
+        return Err(bad(format!(
+            "the hydrostatic curve starts at p = {start:.4e} Pa, above sigma3 = {s3:.4e} Pa: \
+             run it from a cell brought to sigma3 or below (rve prepare --to-pressure)"
+        )));
+    }
+    Ok(())
+}
+
 fn biax_options(a: &BiaxArgs) -> anyhow::Result<labtest::BiaxOptions> {
     let fixed = match a.lateral.as_deref() {
         None | Some("servo") | Some("stress") => false,
@@ -479,6 +513,13 @@ fn biax_options(a: &BiaxArgs) -> anyhow::Result<labtest::BiaxOptions> {
     o.record_every = a.record_every;
     o.threshold = a.threshold;
     o.abs_threshold = a.abs_threshold;
+    o.departure = dem::onset::DepartureRule {
+        rel_tol: a.rel_tol,
+        abs_tol: a.abs_tol,
+    };
+    if !(a.rel_tol >= 0.0 && a.abs_tol >= 0.0) {
+        return Err(bad("--rel-tol and --abs-tol must be ≥ 0"));
+    }
     o.servo.tol_unbalanced = a.tol_unbalanced;
     o.servo.max_rate = a.max_rate;
     o.consolidate = !a.no_consolidate;
@@ -490,6 +531,9 @@ fn biax_options(a: &BiaxArgs) -> anyhow::Result<labtest::BiaxOptions> {
 fn biaxial(a: &BiaxArgs, print_log: bool) -> anyhow::Result<(labtest::BiaxResult, Option<f64>)> {
     let o = biax_options(a)?;
     let hydro = a.hydrostatic.as_deref().map(read_hydrostatic).transpose()?;
+    if let (Some(h), labtest::Lateral::Servo(s3)) = (&hydro, o.lateral) {
+        check_reference_start(h, s3)?;
+    }
     let rve = load_packing(&a.packing.packing, a.packing.material.as_deref())?;
     run_biaxial(rve, &o, hydro.as_deref(), &a.out, print_log)
 }
@@ -576,6 +620,37 @@ fn plot_or_warn(path: &Path, chart: &Chart) {
     }
 }
 
+/// The hydrostatic reference of an envelope: a copy of the cell brought
+/// isotropically to `p0` (the lowest σ3), then `rve test isotropic` to
+/// `p_max`, written to `dir/curve.csv`. Returns its (p, porosity) rows.
+fn hydrostatic_reference(
+    rve: &dem::Rve,
+    p0: f64,
+    p_max: f64,
+    dir: &Path,
+) -> anyhow::Result<Vec<(f64, f64)>> {
+    if !(p_max > p0 && p_max.is_finite()) {
+        return Err(bad(format!(
+            "--reference-p-max ({p_max:.4e} Pa) must be above the lowest sigma3 ({p0:.4e} Pa)"
+        )));
+    }
+    let mut cell = rve.clone();
+    let o = labtest::IsoOptions::new(p_max);
+    let mut stepper = dem::Stepper::new();
+    dem::control::isotropic(&mut cell, &mut stepper, p0, o.servo)
+        .map_err(|e| bad(format!("bringing the cell to {p0:.4e} Pa for the hydrostatic reference: {e}")))?;
+    let res = labtest::isotropic(&mut cell, &o, &mut |m| tracing::debug!("hydrostatic: {m}"));
+    write_curve(dir, &res.rows)?;
+    if let Some(e) = res.failure {
+        return Err(bad(format!("the hydrostatic reference stopped: {e}")));
+    }
+    match res.p_star {
+        Some(p) => println!("hydrostatic reference from {p0:.4e} Pa: P* {p:.6e}"),
+        None => println!("hydrostatic reference from {p0:.4e} Pa: no P* up to {p_max:.4e} Pa"),
+    }
+    Ok(res.rows.iter().map(|r| (r.p, r.porosity)).collect())
+}
+
 /// `rve envelope`.
 pub fn envelope(a: EnvelopeArgs) -> anyhow::Result<()> {
     if a.sigma3.is_empty() {
@@ -598,6 +673,8 @@ pub fn envelope(a: EnvelopeArgs) -> anyhow::Result<()> {
         hydrostatic: None,
         threshold: a.threshold,
         abs_threshold: a.abs_threshold,
+        rel_tol: a.rel_tol,
+        abs_tol: a.abs_tol,
         tol_unbalanced: 1e-3,
         max_rate: 1.0,
         no_consolidate: false,
@@ -608,9 +685,15 @@ pub fn envelope(a: EnvelopeArgs) -> anyhow::Result<()> {
         t.sigma3 = Some(s);
         opts.push(biax_options(&t)?);
     }
-    let hydro = a.hydrostatic.as_deref().map(read_hydrostatic).transpose()?;
     let rve = load_packing(&a.packing.packing, a.packing.material.as_deref())?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let s3min = a.sigma3.iter().copied().fold(f64::INFINITY, f64::min);
+    let hydro = match a.hydrostatic.as_deref() {
+        Some(h) => read_hydrostatic(h)?,
+        None => hydrostatic_reference(&rve, s3min, a.reference_p_max, &a.out.join("hydrostatic"))?,
+    };
+    check_reference_start(&hydro, s3min)?;
+    let hydro = Some(hydro);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(a.threads.unwrap_or(0))
         .build()?;
@@ -757,6 +840,8 @@ mod tests {
             hydrostatic: None,
             threshold: 0.1,
             abs_threshold: 2e-4,
+            rel_tol: 0.25,
+            abs_tol: 5e-4,
             tol_unbalanced: 1e-3,
             max_rate: 1.0,
             no_consolidate: false,
@@ -814,6 +899,8 @@ mod tests {
             hydrostatic: None,
             threshold: 0.1,
             abs_threshold: 2e-4,
+            rel_tol: 0.25,
+            abs_tol: 5e-4,
             tol_unbalanced: 1e-3,
             max_rate: 1.0,
             no_consolidate: false,

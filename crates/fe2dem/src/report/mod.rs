@@ -8,8 +8,14 @@
 //!   colour bar per series;
 //! - `fig09_p_porosity`: p versus porosity reduction, C* (P* for a
 //!   hydrostatic run) marked;
-//! - `bands_eps_q`, `bands_eps_v`: the last field with the detected band axes
-//!   ([`bands`]), and their tilts in report.md (Table 3);
+//! - bands at every output step ([`timeline`]): the clearest band, its
+//!   tilt drift and the band at the paper's strain in report.md;
+//!   `bands_eps_q`, `bands_eps_v`: the field of the clearest band's step with
+//!   the detected band axes ([`bands`]), their tilts (Table 3);
+//! - `fig_paper_*`: the contour maps at the strains of the paper's own
+//!   figures (Figs. 7, 8, 10, 14), where the case is one of Table 2;
+//! - `report.json` beside `report.md` ([`json`]): stages, P*, C*, every
+//!   band detected and the clearest one;
 //! - `fig17_gamma_eps_v`, `fig18_paths`, `fig19_fabric_debond`: histories of
 //!   the recorded Gauss points, labelled inside/outside a band;
 //! - `cells/gp_G_step_NNNN/`: force chains and roses of snapshots before and
@@ -24,8 +30,10 @@
 pub mod analysis;
 pub mod bands;
 pub mod figures;
+pub mod json;
 pub mod paper;
 pub mod reader;
+pub mod timeline;
 
 use analysis::Stages;
 use anyhow::Context;
@@ -44,12 +52,77 @@ pub struct ReportSummary {
     pub figures: Vec<PathBuf>,
     /// The stages of the q–ε1 curve (indices into global.csv rows).
     pub stages: Stages,
-    /// Bands found in the last ε_q field.
+    /// Bands found in the ε_q field of the clearest band's step.
     pub bands: Vec<Band>,
+    /// Bands over the run.
+    pub timeline: timeline::Timeline,
     /// C* (or P*), Pa.
     pub onset_p: Option<f64>,
     /// What could not be produced, and why.
     pub missing: Vec<String>,
+}
+
+/// Options of [`write_report_with`].
+#[derive(Debug, Clone, Default)]
+pub struct ReportOptions {
+    /// A hydrostatic curve for C* (a `global.csv` of a hydrostatic run or
+    /// a `curve.csv` of `rve test isotropic`: columns `p`, `porosity`),
+    /// starting at or below the run's σ3.
+    pub hydrostatic: Option<PathBuf>,
+}
+
+/// C* or P* of a run: the global.csv row, whether the run is hydrostatic,
+/// the pressure (Pa) and the rule used.
+#[derive(Debug, Clone, Default)]
+pub struct Onset {
+    /// Row at (or just past) the point.
+    pub index: Option<usize>,
+    /// A hydrostatic run (the point is P*).
+    pub hydro: bool,
+    /// The pressure (Pa).
+    pub p: Option<f64>,
+    /// The rule, in words.
+    pub rule: String,
+}
+
+/// C* / P* by the rules of `dem::onset`: P* of a hydrostatic run by the
+/// offset knee; C* by the departure from `reference` (p, porosity) when
+/// one is given, else by the initial linear trend ([`analysis::compaction_onset`]).
+fn onset_of(run: &RunDir, reference: Option<&(Vec<f64>, Vec<f64>)>) -> anyhow::Result<Onset> {
+    let (idx, hydro) = onset(run);
+    let g = &run.global;
+    let phi0 = g.porosity.first().copied().unwrap_or(f64::NAN);
+    let d: Vec<f64> = g.porosity.iter().map(|v| phi0 - v).collect();
+    if hydro {
+        let k = dem::onset::knee(&g.p, &d, &dem::onset::KneeRule::default()).ok().flatten();
+        return Ok(Onset {
+            index: k.map(|k| k.index),
+            hydro,
+            p: k.map(|k| k.p_star),
+            rule: "offset knee: inelastic porosity reduction 0.005 (dem::onset::knee)".into(),
+        });
+    }
+    if let Some((rp, rphi)) = reference {
+        let r0 = rphi.first().copied().unwrap_or(f64::NAN);
+        let rd: Vec<f64> = rphi.iter().map(|v| r0 - v).collect();
+        let dep = dem::onset::departure(&g.p, &d, (rp, &rd), &dem::onset::DepartureRule::default())
+            .map_err(|e| anyhow::anyhow!("C* against the hydrostatic curve: {e}"))?;
+        return Ok(Onset {
+            index: dep.map(|x| x.index),
+            hydro,
+            p: dep.map(|x| x.p),
+            rule: "departure from the hydrostatic curve, tolerance max(5e-4, 0.25 × its porosity \
+                   reduction) sustained to the end (dem::onset::departure)"
+                .into(),
+        });
+    }
+    Ok(Onset {
+        index: idx,
+        hydro,
+        p: idx.map(|i| g.p[i]),
+        rule: "departure from the run's own initial linear trend (no hydrostatic curve given)"
+            .into(),
+    })
 }
 
 /// Onset of accelerated compaction: (row, hydrostatic?).
@@ -374,6 +447,79 @@ fn table2_section(
     );
 }
 
+/// The "bands over the run" section of report.md.
+fn timeline_section(md: &mut String, run: &RunDir, tl: &timeline::Timeline) {
+    let _ = writeln!(
+        md,
+        "Bands searched at every output step ({} steps, ε_q and ε_v).\n",
+        tl.steps.len()
+    );
+    let Some(c) = tl.clearest else {
+        let _ = writeln!(md, "No band at any output step.\n");
+        return;
+    };
+    let row = |r: &timeline::BandRow| {
+        format!(
+            "{} | {:.2} | {} | {:.1} | {:.1} | {:.2} | {:.4}",
+            r.step,
+            pct(r.eps1),
+            r.field,
+            r.tilt_deg,
+            r.angle_to_sigma1_deg,
+            r.strength,
+            r.width
+        )
+    };
+    let _ = writeln!(
+        md,
+        "| which | step | ε1 (%) | field | tilt to horizontal (deg) | angle to σ1 (deg) | strength | width (m) |\n|---|---|---|---|---|---|---|---|"
+    );
+    let _ = writeln!(md, "| clearest band | {} |", row(&c));
+    match (tl.paper_eps1, tl.at_paper) {
+        (Some(e), Some(r)) => {
+            let _ = writeln!(md, "| at the paper's ε1 = {:.1} % | {} |", pct(e), row(&r));
+        }
+        (Some(e), None) => {
+            let _ = writeln!(
+                md,
+                "| at the paper's ε1 = {:.1} % | no band (or no output step within {:.1} %) |||||||",
+                pct(e),
+                pct(timeline::PAPER_STRAIN_TOL)
+            );
+        }
+        (None, _) => {
+            let _ = writeln!(
+                md,
+                "| (the paper gives no strain for this case: the clearest band stands for it) |||||||| "
+            );
+        }
+    }
+    md.push('\n');
+    if let Some(d) = tl.drift {
+        let _ = writeln!(
+            md,
+            "Tilt drift of the clearest band's family (tilts within {:.0}° of it, same field): \
+             {:.1}° at ε1 = {:.2} % → {:.1}° at ε1 = {:.2} %, range {:.1}° … {:.1}°.\n",
+            timeline::FAMILY_DEG,
+            d.first_tilt_deg,
+            pct(d.first_eps1),
+            d.last_tilt_deg,
+            pct(d.last_eps1),
+            d.min_tilt_deg,
+            d.max_tilt_deg
+        );
+        let _ = writeln!(
+            md,
+            "| step | ε1 (%) | field | tilt (deg) | angle to σ1 (deg) | strength | width (m) |\n|---|---|---|---|---|---|---|"
+        );
+        for r in &tl.family {
+            let _ = writeln!(md, "| {} |", row(r));
+        }
+        md.push('\n');
+    }
+    let _ = run;
+}
+
 const METHODS: &str = "## Methods\n\n\
 - **Stages** (Fig. 6): tolerance = 2 % of the largest q. Yield = the first local maximum of q \
 followed by a drop of at least the tolerance before q exceeds it again (else the first point \
@@ -385,6 +531,10 @@ the largest q after the second rise when q then drops by the tolerance (softenin
 the points with p below p0 + 25 % of the range; C\\* is the first p where φ0 − φ exceeds the line \
 by more than 10 % of the line's rise and by at least 1e-4, for three points in a row (P\\* for a \
 hydrostatic run, where q < 5 % of p throughout).\n\
+- **Bands over the run**: the detector below at every output step on ε_q and ε_v; the clearest \
+band is the detection of largest strength; its family is, at each step, the band of the same \
+field within 15° of its tilt; the band at the paper's strain is the strongest band of the output \
+step within 0.3 % of it.\n\
 - **Bands** (Table 3): the field is resampled on a 96-node grid (value of the sub-cell \
 containing each node), soft-thresholded between its 75 % and 99 % quantiles (a field whose 99 % quantile is within 5 % of its median has no band), and searched for \
 straight strips (3 grid spacings wide, angles every 0.5°) with the largest mean; the best strip \
@@ -394,9 +544,21 @@ found; each band's tilt is refined by a weighted principal-axis fit. Tilt: to th
 counter-clockwise positive, in (−90°, 90°]; angle to σ1 (vertical) = 90° − |tilt|. Tested on \
 synthetic fields (single, crossing, horizontal, vertical, noisy bands): errors below 1°.\n";
 
-/// Write `RUN_DIR/report.md` and `RUN_DIR/figures/`.
+/// Write `RUN_DIR/report.md`, `RUN_DIR/report.json` and `RUN_DIR/figures/`.
 pub fn write_report(run_dir: &Path) -> anyhow::Result<ReportSummary> {
+    write_report_with(run_dir, &ReportOptions::default())
+}
+
+/// [`write_report`] with options.
+pub fn write_report_with(run_dir: &Path, opts: &ReportOptions) -> anyhow::Result<ReportSummary> {
     let run = RunDir::open(run_dir)?;
+    let reference = match &opts.hydrostatic {
+        Some(p) => {
+            let t = Table::read(p)?;
+            Some((t.req("p")?, t.req("porosity")?))
+        }
+        None => None,
+    };
     let fig_dir = run_dir.join("figures");
     if fig_dir.exists() {
         std::fs::remove_dir_all(&fig_dir)
@@ -410,9 +572,13 @@ pub fn write_report(run_dir: &Path) -> anyhow::Result<ReportSummary> {
     let mut missing: Vec<String> = run.notes.clone();
     let g = &run.global;
     let st = stages_of(&run);
-    let on = onset(&run);
+    let onset_full = onset_of(&run, reference.as_ref())?;
+    let on = (onset_full.index, onset_full.hydro);
     sum.stages = st;
-    sum.onset_p = on.0.map(|i| g.p[i]);
+    sum.onset_p = onset_full.p;
+    let paper_case = run.case.table2_case.as_deref().and_then(paper::case);
+    let tl = timeline::bands_over_run(&run, paper_case.and_then(|c| c.band_eps1_pct.map(|e| e / 100.0)));
+    missing.extend(tl.problems.iter().cloned());
     let mut md = String::new();
     let _ = writeln!(md, "# Report: {}\n", run.case.name);
     if let Some(c) = &run.case.table2_case {
@@ -421,6 +587,26 @@ pub fn write_report(run_dir: &Path) -> anyhow::Result<ReportSummary> {
     let _ = writeln!(md, "## Headline numbers\n\n| quantity | value |\n|---|---|");
     for (k, v) in headline(&run, &st, on) {
         let _ = writeln!(md, "| {k} | {v} |");
+    }
+    let _ = writeln!(
+        md,
+        "| {} by the rule | {} ({}) |",
+        if onset_full.hydro { "P*" } else { "C*" },
+        onset_full
+            .p
+            .map_or("not found".into(), |p| format!("{:.2} MPa", mpa(p))),
+        onset_full.rule
+    );
+    if let Some(c) = &tl.clearest {
+        let _ = writeln!(
+            md,
+            "| clearest band | {}: tilt {:.1}°, {:.1}° to σ1, strength {:.2} at ε1 = {:.2} % |",
+            c.field,
+            c.tilt_deg,
+            c.angle_to_sigma1_deg,
+            c.strength,
+            pct(c.eps1)
+        );
     }
     md.push('\n');
     if g.len() < 2 {
@@ -526,15 +712,17 @@ pub fn write_report(run_dir: &Path) -> anyhow::Result<ReportSummary> {
 
     // Bands (Table 3).
     let _ = writeln!(md, "## Localisation bands (Table 3)\n");
-    let last_field = run
-        .gauss
-        .keys()
-        .next_back()
-        .and_then(|s| fields.iter().find(|f| f.step == *s));
+    timeline_section(&mut md, &run, &tl);
+    let band_step = tl
+        .clearest
+        .map(|c| c.step)
+        .or_else(|| run.gauss.keys().next_back().copied());
+    let band_field = band_step.and_then(|s| run.field(s).ok());
+    let last_field = band_field.as_ref();
     if let Some(f) = last_field {
         let _ = writeln!(
             md,
-            "Field of the last output step ({}).\n\n| field | band | tilt to horizontal (deg) | angle to σ1 (deg) | width | strength |\n|---|---|---|---|---|---|",
+            "Every band of the clearest band's output step ({}).\n\n| field | band | tilt to horizontal (deg) | angle to σ1 (deg) | width | strength |\n|---|---|---|---|---|---|",
             strain_title(&run, f.step)
         );
         for (col, qk) in [("eps_q", 1), ("eps_v", 0)] {
@@ -754,6 +942,11 @@ pub fn write_report(run_dir: &Path) -> anyhow::Result<ReportSummary> {
     }
 
     table2_section(&mut md, &run, &st, on, &sum.bands);
+    sum.timeline = tl;
+    let js = json::report_json(&run, &st, &onset_full, &sum.timeline);
+    let json_path = run_dir.join("report.json");
+    std::fs::write(&json_path, format!("{js:#}\n"))
+        .with_context(|| format!("writing {}", json_path.display()))?;
 
     let _ = writeln!(md, "## Not produced\n");
     if missing.is_empty() {

@@ -32,6 +32,11 @@ pub struct PaperCase {
     pub yield_eps1_pct: Option<f64>,
     /// ε1 (%) of the debonding peak quoted in the text.
     pub debond_peak_eps1_pct: Option<f64>,
+    /// ε1 (%) at which the paper reports its band (Case II 4.2, XI 3.4);
+    /// None: the paper gives no strain (the clearest band is used).
+    pub band_eps1_pct: Option<f64>,
+    /// ε1 (%) of the paper's contour maps of this case (Figs. 7, 8, 10, 14).
+    pub map_eps1_pct: &'static [f64],
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -60,6 +65,8 @@ const fn row(
         to_sigma1: None,
         yield_eps1_pct: None,
         debond_peak_eps1_pct: None,
+        band_eps1_pct: None,
+        map_eps1_pct: &[],
     }
 }
 
@@ -85,6 +92,7 @@ pub const TABLE2: [PaperCase; 13] = [
         );
         c.yield_eps1_pct = Some(1.8);
         c.debond_peak_eps1_pct = Some(1.9);
+        c.map_eps1_pct = &[1.8, 1.9, 2.5, 4.5];
         c
     },
     {
@@ -99,18 +107,24 @@ pub const TABLE2: [PaperCase; 13] = [
             "shear-enhanced CB",
         );
         c.to_sigma1 = Some(53.0);
+        c.band_eps1_pct = Some(4.2);
+        c.map_eps1_pct = &[4.2];
         c
     },
-    row(
-        "III",
-        10.0,
-        "A",
-        9.0,
-        0.380,
-        1140,
-        "homogeneous",
-        "compaction front",
-    ),
+    {
+        let mut c = row(
+            "III",
+            10.0,
+            "A",
+            9.0,
+            0.380,
+            1140,
+            "homogeneous",
+            "compaction front",
+        );
+        c.map_eps1_pct = &[4.2, 4.8];
+        c
+    },
     t3(
         row(
             "IV",
@@ -219,6 +233,8 @@ pub const TABLE2: [PaperCase; 13] = [
             "compactive shear band",
         );
         c.to_sigma1 = Some(45.0);
+        c.band_eps1_pct = Some(3.4);
+        c.map_eps1_pct = &[3.4];
         c
     },
     row("XII", 10.0, "B", 5.0, 0.273, 1231, "two weak points", "CSB"),

@@ -1,0 +1,220 @@
+//! Bands over the whole run: the detector of [`super::bands`] at every
+//! output step, on ε_q and on ε_v, and what the report says of them.
+//!
+//! - **Clearest band**: the detection with the largest strength over all
+//!   steps and both fields (the earlier step on a tie).
+//! - **Its family**: at every step, the band of the same field whose tilt is
+//!   within [`FAMILY_DEG`] of the clearest band's (the nearest one); its
+//!   strength and tilt over the run give "how the band grows" and "how
+//!   the tilt drifts" (first, last, smallest and largest tilt).
+//! - **At the paper's strain** (Case II 4.2 %, Case XI 3.4 %): the
+//!   strongest band of the output step nearest that strain, if one lies
+//!   within [`PAPER_STRAIN_TOL`]; without a paper strain, the clearest band.
+//!
+//! Angles as in [`super::bands`]: tilt to the horizontal, CCW positive, in
+//! (−90°, 90°]; angle to σ1 (vertical) = 90° − |tilt|.
+
+use super::bands::{self, Band};
+use super::reader::{GaussField, RunDir};
+use serde::Serialize;
+
+/// Two detections belong to one band family when their tilts differ by
+/// less than this (degrees): wider than the tilt noise between output
+/// steps (a few degrees on the shipped cases), narrower than the smallest
+/// separation the detector allows between two bands (20°).
+pub const FAMILY_DEG: f64 = 15.0;
+
+/// The output step read "at the paper's strain" must be this close to it
+/// (ε1, absolute): the shipped cases write fields every 0.5 %.
+pub const PAPER_STRAIN_TOL: f64 = 0.003;
+
+/// One detected band at one output step.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct BandRow {
+    /// Load step of the field.
+    pub step: u32,
+    /// ε1 of that step (NaN if global.csv lacks it; written as null).
+    pub eps1: f64,
+    /// `eps_q` or `eps_v`.
+    pub field: &'static str,
+    /// Tilt to the horizontal (degrees, CCW positive).
+    pub tilt_deg: f64,
+    /// Angle to σ1 (degrees).
+    pub angle_to_sigma1_deg: f64,
+    /// Strength (mean normalised field along the band above the mean, 0–1).
+    pub strength: f64,
+    /// Width (full width at half maximum, m).
+    pub width: f64,
+    /// A point on the band axis (m).
+    pub centre: [f64; 2],
+}
+
+impl BandRow {
+    fn new(step: u32, eps1: f64, field: &'static str, b: &Band) -> Self {
+        BandRow {
+            step,
+            eps1,
+            field,
+            tilt_deg: b.tilt_deg,
+            angle_to_sigma1_deg: b.to_sigma1_deg,
+            strength: b.strength,
+            width: b.width,
+            centre: b.centre,
+        }
+    }
+}
+
+/// How the clearest band's tilt drifts over the run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Drift {
+    /// ε1 and tilt where the family is first found.
+    pub first_eps1: f64,
+    /// Tilt there (degrees).
+    pub first_tilt_deg: f64,
+    /// ε1 where it is last found.
+    pub last_eps1: f64,
+    /// Tilt there (degrees).
+    pub last_tilt_deg: f64,
+    /// Smallest tilt over the run (degrees).
+    pub min_tilt_deg: f64,
+    /// Largest tilt over the run (degrees).
+    pub max_tilt_deg: f64,
+}
+
+/// The bands of a run.
+#[derive(Debug, Clone, Default)]
+pub struct Timeline {
+    /// Every detection, by step then field then strength.
+    pub rows: Vec<BandRow>,
+    /// Steps searched.
+    pub steps: Vec<u32>,
+    /// The clearest band.
+    pub clearest: Option<BandRow>,
+    /// The clearest band's family over the run.
+    pub family: Vec<BandRow>,
+    /// Its tilt drift.
+    pub drift: Option<Drift>,
+    /// The paper's strain (ε1), if the case has one.
+    pub paper_eps1: Option<f64>,
+    /// The strongest band at the paper's strain (or the clearest band).
+    pub at_paper: Option<BandRow>,
+    /// Fields that could not be read or searched.
+    pub problems: Vec<String>,
+}
+
+/// The two fields searched.
+pub const FIELDS: [&str; 2] = ["eps_q", "eps_v"];
+
+/// Bands of one field file.
+pub fn detect(f: &GaussField, column: &str) -> anyhow::Result<Vec<Band>> {
+    let field = bands::Field {
+        points: f.points.clone(),
+        values: f.values(column)?,
+        cells: Some(f.cells.clone()),
+    };
+    bands::detect(&field, &bands::Options::default())
+        .map_err(|e| anyhow::anyhow!("{}: {e}", f.table.path.display()))
+}
+
+/// Search every output step of `run`; `paper_eps1` is the paper's strain
+/// for this case (ε1, not %), if any.
+pub fn bands_over_run(run: &RunDir, paper_eps1: Option<f64>) -> Timeline {
+    let mut t = Timeline {
+        paper_eps1,
+        ..Default::default()
+    };
+    for &step in run.gauss.keys() {
+        let f = match run.field(step) {
+            Ok(f) => f,
+            Err(e) => {
+                t.problems.push(format!("{e:#}"));
+                continue;
+            }
+        };
+        t.steps.push(step);
+        let eps1 = run.eps1_at(step).unwrap_or(f64::NAN);
+        for field in FIELDS {
+            match detect(&f, field) {
+                Ok(b) => t
+                    .rows
+                    .extend(b.iter().map(|b| BandRow::new(step, eps1, field, b))),
+                Err(e) => t.problems.push(format!("bands in {field}: {e:#}")),
+            }
+        }
+    }
+    summarise(&mut t);
+    t
+}
+
+/// Fill in the clearest band, its family, drift and the paper-strain band
+/// from `t.rows` (separate from the search for the tests).
+pub fn summarise(t: &mut Timeline) {
+    t.clearest = t
+        .rows
+        .iter()
+        .fold(None, |b: Option<&BandRow>, r| match b {
+            Some(b) if b.strength >= r.strength => Some(b),
+            _ => Some(r),
+        })
+        .copied();
+    t.family.clear();
+    t.drift = None;
+    if let Some(c) = t.clearest {
+        let mut steps: Vec<u32> = t.rows.iter().map(|r| r.step).collect();
+        steps.dedup();
+        for s in steps {
+            let near = t
+                .rows
+                .iter()
+                .filter(|r| r.step == s && r.field == c.field)
+                .map(|r| (bands::angle_diff(r.tilt_deg, c.tilt_deg), r))
+                .filter(|(d, _)| *d < FAMILY_DEG)
+                .min_by(|a, b| a.0.total_cmp(&b.0));
+            if let Some((_, r)) = near {
+                t.family.push(*r);
+            }
+        }
+        if let (Some(a), Some(b)) = (t.family.first(), t.family.last()) {
+            // Tilts of one family may straddle ±90° (near-vertical bands):
+            // measure them as the clearest band's tilt plus a signed
+            // difference.
+            let unwrap = |x: f64| {
+                let mut d = x - c.tilt_deg;
+                while d > 90.0 {
+                    d -= 180.0;
+                }
+                while d <= -90.0 {
+                    d += 180.0;
+                }
+                c.tilt_deg + d
+            };
+            let tilts: Vec<f64> = t.family.iter().map(|r| unwrap(r.tilt_deg)).collect();
+            t.drift = Some(Drift {
+                first_eps1: a.eps1,
+                first_tilt_deg: a.tilt_deg,
+                last_eps1: b.eps1,
+                last_tilt_deg: b.tilt_deg,
+                min_tilt_deg: tilts.iter().copied().fold(f64::INFINITY, f64::min),
+                max_tilt_deg: tilts.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            });
+        }
+    }
+    t.at_paper = match t.paper_eps1 {
+        None => t.clearest,
+        Some(e) => {
+            let mut steps: Vec<(u32, f64)> = t.rows.iter().map(|r| (r.step, r.eps1)).collect();
+            steps.dedup();
+            steps
+                .iter()
+                .filter(|(_, x)| (x - e).abs() <= PAPER_STRAIN_TOL)
+                .min_by(|a, b| (a.1 - e).abs().total_cmp(&(b.1 - e).abs()))
+                .and_then(|(s, _)| {
+                    t.rows
+                        .iter()
+                        .filter(|r| r.step == *s)
+                        .max_by(|a, b| a.strength.total_cmp(&b.strength))
+                        .copied()
+                })
+        }
+    };
+}
