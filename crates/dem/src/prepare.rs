@@ -162,12 +162,21 @@ impl Recipe {
         }
     }
 
-    /// The calibrated recipe of `kind` (see `cases/README.md` for the
-    /// measurements): the recipe of [`Recipe::new`] with the shear stress
-    /// relaxed by the servo in every stage and the knobs below.
+    /// The calibrated recipe of `kind` (the measurements over seeds 1–5
+    /// are in `cases/README.md`): the recipe of [`Recipe::new`] with the
+    /// shear stress relaxed by the servo in every stage (|σ_xy| < 1e-3 p),
+    /// and for type A a compaction friction of 22.5° instead of 25°: a
+    /// denser matrix around the same placeholders, which raises the
+    /// single-cell P* (median over seeds 1–5 from 22.6 to 24.6 MPa with
+    /// the offset knee) and keeps particles and contacts within 3 % of
+    /// Table 2. Type B: its defaults with the shear relaxed (not
+    /// recalibrated).
     pub fn calibrated(kind: CellType, pressure: f64, seed: u64) -> Self {
         let mut r = Recipe::new(kind, pressure, seed);
         r.servo.relax_shear = true;
+        if kind == CellType::A {
+            r.compaction_friction = 22.5;
+        }
         r
     }
 

@@ -230,3 +230,22 @@ fn yield_criterion_and_envelope_fits() {
     assert!((meet - 90e6).abs() < 1e3, "{meet}");
     assert!((l2.p_intercept() - 160e6).abs() < 1e3);
 }
+
+/// A prepared cell keeps the shear stress its packing locked in unless the
+/// servo relaxes it: with `relax_shear` |σ_xy| is below the servo's stress
+/// tolerance (1e-3 of p) at the end of every stage, so the saved cell
+/// carries no shear load into a specimen.
+#[test]
+fn relax_shear_removes_the_locked_in_shear_stress() {
+    let mut r = small_recipe(2e6);
+    r.servo.relax_shear = true;
+    let (rve, _) = prepare(&r, &mut |_| {}).unwrap();
+    let s = homogenize::stress(&rve);
+    let sxy = 0.5 * (s[(0, 1)] + s[(1, 0)]);
+    assert!(sxy.abs() < 1e-3 * 2e6, "σ_xy = {sxy} Pa");
+    for a in 0..2 {
+        assert!((s[(a, a)] - 2e6).abs() < 1e-3 * 2e6, "{s}");
+    }
+    // The servo left no shear rate behind.
+    assert_eq!(rve.cell.vel_grad, nalgebra::Matrix2::zeros());
+}

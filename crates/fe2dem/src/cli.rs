@@ -61,6 +61,10 @@ pub enum Command {
         /// Output folder of `--compare` (default RUN_A/compare).
         #[arg(long, requires = "compare")]
         out: Option<PathBuf>,
+        /// Hydrostatic curve for C* (`global.csv` of a hydrostatic run or
+        /// `curve.csv` of `rve test isotropic`, starting at or below σ3).
+        #[arg(long, conflicts_with = "compare")]
+        hydrostatic: Option<PathBuf>,
     },
     /// Benchmarks; each prints its headline figure on its last line.
     #[command(subcommand)]

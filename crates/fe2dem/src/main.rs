@@ -41,7 +41,8 @@ fn main() {
             run_dir,
             compare,
             out,
-        } => report::run(run_dir, compare, out),
+            hydrostatic,
+        } => report::run(run_dir, compare, out, hydrostatic),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

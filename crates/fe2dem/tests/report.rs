@@ -346,10 +346,30 @@ fn every_figure_of_a_tiny_run_and_identical_regeneration() {
     assert!(md.contains("Beside the paper (Table 2, Case I)"));
     assert!(md.contains("| yield ε1 (%) | 1.8 | 1.80 |"), "{md}");
     assert!(md.contains("inside band"), "{md}");
+    // report.json: the stages, C*, the band at every output step, the clearest.
+    let js: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+    assert!((js["stages"]["yield_strain"].as_f64().unwrap() - 0.018).abs() < 1e-9, "{js}");
+    assert!(js["stages"]["yield_q"].as_f64().unwrap() > 0.0);
+    assert!((js["stages"]["n_peak_strain"].as_f64().unwrap() - 0.019).abs() < 1e-9);
+    assert!((js["stages"]["second_peak_strain"].as_f64().unwrap() - 0.045).abs() < 1e-9);
+    assert!(js["p_star"].is_null());
+    assert!((js["c_star"].as_f64().unwrap() / 1e6 - 22.5).abs() <= 1.0, "{js}");
+    let bands = js["bands"].as_array().unwrap();
+    let steps: std::collections::BTreeSet<u64> =
+        bands.iter().map(|b| b["step"].as_u64().unwrap()).collect();
+    assert!(steps.len() >= 5, "bands at every output step with a band: {steps:?}");
+    for key in ["eps1", "field", "tilt_deg", "angle_to_sigma1_deg", "strength"] {
+        assert!(bands.iter().all(|b| !b[key].is_null()), "{key}");
+        assert!(!js["clearest_band"][key].is_null(), "clearest {key}");
+    }
+    let ct = js["clearest_band"]["tilt_deg"].as_f64().unwrap();
+    assert!((ct - t).abs() <= 2.0, "clearest tilt {ct}");
+    assert!(md.contains("figures/fig_paper_map_eps_v.png"), "{md}");
     // Regenerate: identical bytes.
     let before: Vec<(PathBuf, Vec<u8>)> = files_under(&f)
         .into_iter()
-        .chain([dir.join("report.md")])
+        .chain([dir.join("report.md"), dir.join("report.json")])
         .map(|p| {
             let b = std::fs::read(&p).unwrap();
             (p, b)
@@ -358,7 +378,7 @@ fn every_figure_of_a_tiny_run_and_identical_regeneration() {
     let out = report(&dir);
     assert!(out.status.success());
     let after = files_under(&f);
-    assert_eq!(after.len() + 1, before.len());
+    assert_eq!(after.len() + 2, before.len());
     for (p, b) in &before {
         assert_eq!(&std::fs::read(p).unwrap(), b, "{} changed", p.display());
     }

@@ -448,7 +448,7 @@ fn table2_section(
 }
 
 /// The "bands over the run" section of report.md.
-fn timeline_section(md: &mut String, run: &RunDir, tl: &timeline::Timeline) {
+fn timeline_section(md: &mut String, tl: &timeline::Timeline) {
     let _ = writeln!(
         md,
         "Bands searched at every output step ({} steps, ε_q and ε_v).\n",
@@ -517,7 +517,6 @@ fn timeline_section(md: &mut String, run: &RunDir, tl: &timeline::Timeline) {
         }
         md.push('\n');
     }
-    let _ = run;
 }
 
 const METHODS: &str = "## Methods\n\n\
@@ -527,10 +526,16 @@ where the tangent stiffness falls below 30 % of the initial one). Second rise (e
 plateau): walking back from the largest q while q keeps rising (dips below a quarter of the \
 tolerance allowed), the last point within the tolerance of the lowest q of that rise. Second peak = \
 the largest q after the second rise when q then drops by the tolerance (softening).\n\
-- **C\\* / P\\*** (Fig. 9): the porosity reduction φ0 − φ is fitted by a straight line in p over \
-the points with p below p0 + 25 % of the range; C\\* is the first p where φ0 − φ exceeds the line \
-by more than 10 % of the line's rise and by at least 1e-4, for three points in a row (P\\* for a \
-hydrostatic run, where q < 5 % of p throughout).\n\
+- **P\\*** (Fig. 9, hydrostatic runs, where q < 5 % of p throughout): the offset knee of \
+`dem::onset`: the elastic compliance is the median of the increment compliances dΔφ/dp over the \
+first third of the curve; P\\* is the p at which the porosity reduction beyond that elastic trend \
+reaches 0.005 (interpolated), on the running maxima of p and Δφ.\n\
+- **C\\*** (Fig. 9): with `--hydrostatic CURVE` (a hydrostatic run starting at or below σ3), the \
+first p from which the porosity reduction exceeds the hydrostatic curve's (shifted to the run's \
+start) by more than max(5e-4, 25 % of the latter) to the end of the run. Without it, the former \
+rule: φ0 − φ fitted by a straight line in p over the points with p below p0 + 25 % of the range, \
+C\\* the first p where φ0 − φ exceeds the line by more than 10 % of its rise and by 1e-4, for \
+three points in a row.\n\
 - **Bands over the run**: the detector below at every output step on ε_q and ε_v; the clearest \
 band is the detection of largest strength; its family is, at each step, the band of the same \
 field within 15° of its tilt; the band at the paper's strain is the strongest band of the output \
@@ -682,6 +687,61 @@ pub fn write_report_with(run_dir: &Path, opts: &ReportOptions) -> anyhow::Result
         );
     }
 
+    // Maps at the paper's strains.
+    if let Some(c) = paper_case.filter(|c| !c.map_eps1_pct.is_empty()) {
+        let _ = writeln!(
+            md,
+            "## Contour maps at the strains of the paper's figures\n\nThe output steps nearest ε1 = {} % (the strains of the paper's maps of Case {}).\n",
+            c.map_eps1_pct
+                .iter()
+                .map(|e| format!("{e}"))
+                .collect::<Vec<_>>()
+                .join(", "),
+            c.case
+        );
+        let mut picked: Vec<(u32, f64)> = Vec::new();
+        for &e in c.map_eps1_pct {
+            let near = run
+                .gauss
+                .keys()
+                .filter_map(|s| run.eps1_at(*s).map(|x| (*s, x)))
+                .min_by(|a, b| (a.1 - e / 100.0).abs().total_cmp(&(b.1 - e / 100.0).abs()));
+            if let Some((s, _)) = near
+                && !picked.iter().any(|p| p.0 == s)
+            {
+                picked.push((s, e));
+            }
+        }
+        let pf: Vec<(GaussField, f64)> = picked
+            .iter()
+            .filter_map(|(s, e)| run.field(*s).ok().map(|f| (f, *e)))
+            .collect();
+        if pf.is_empty() {
+            missing.push("no Gauss-point field for the paper's strains".into());
+        } else {
+            let titled: Vec<(String, &GaussField)> = pf
+                .iter()
+                .map(|(f, e)| (format!("{} (paper {e} %)", strain_title(&run, f.step)), f))
+                .collect();
+            for q in &MAPPED[..3] {
+                match figures::fig_maps(
+                    &fig_dir,
+                    &format!("fig_paper_{}", q.file),
+                    q,
+                    &titled,
+                    &marks,
+                    &[],
+                ) {
+                    Ok(f) => {
+                        embed(&mut md, run_dir, &f, &format!("{} at the paper's strains", q.title));
+                        sum.figures.extend(f);
+                    }
+                    Err(e) => missing.push(format!("paper-strain map of {}: {e:#}", q.column)),
+                }
+            }
+        }
+    }
+
     // Fig. 9.
     let _ = writeln!(md, "## Mean stress versus porosity reduction (Fig. 9)\n");
     if g.len() >= 2 {
@@ -712,7 +772,7 @@ pub fn write_report_with(run_dir: &Path, opts: &ReportOptions) -> anyhow::Result
 
     // Bands (Table 3).
     let _ = writeln!(md, "## Localisation bands (Table 3)\n");
-    timeline_section(&mut md, &run, &tl);
+    timeline_section(&mut md, &tl);
     let band_step = tl
         .clearest
         .map(|c| c.step)
@@ -1088,6 +1148,7 @@ pub fn run(
     run_dir: Option<PathBuf>,
     compare_runs: Option<Vec<PathBuf>>,
     out: Option<PathBuf>,
+    hydrostatic: Option<PathBuf>,
 ) -> anyhow::Result<()> {
     if let Some(v) = compare_runs {
         let [a, b] = v.as_slice() else {
@@ -1107,7 +1168,7 @@ pub fn run(
             "give a run folder or --compare RUN_A RUN_B",
         ));
     };
-    let s = write_report(&dir)?;
+    let s = write_report_with(&dir, &ReportOptions { hydrostatic })?;
     println!(
         "report written: {} ({} figures{})",
         s.report_md.display(),

@@ -218,3 +218,64 @@ pub fn summarise(t: &mut Timeline) {
         }
     };
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(step: u32, field: &'static str, tilt: f64, strength: f64) -> BandRow {
+        BandRow {
+            step,
+            eps1: step as f64 * 1e-3,
+            field,
+            tilt_deg: tilt,
+            angle_to_sigma1_deg: 90.0 - tilt.abs(),
+            strength,
+            width: 0.003,
+            centre: [0.025, 0.025],
+        }
+    }
+
+    /// A band that steepens from 80° to −85° tilt (through vertical), the
+    /// clearest at step 30, with a weaker cross band and an ε_v band that
+    /// do not belong to its family.
+    #[test]
+    fn clearest_band_family_drift_and_paper_strain() {
+        let mut t = Timeline {
+            rows: vec![
+                row(10, "eps_q", 80.0, 0.4),
+                row(10, "eps_q", 20.0, 0.35),
+                row(20, "eps_q", 88.0, 0.5),
+                row(20, "eps_v", 85.0, 0.9),
+                row(30, "eps_q", -85.0, 0.95),
+                row(30, "eps_q", 10.0, 0.5),
+                row(40, "eps_q", 40.0, 0.6),
+            ],
+            paper_eps1: Some(0.021),
+            ..Default::default()
+        };
+        summarise(&mut t);
+        let c = t.clearest.unwrap();
+        assert_eq!((c.step, c.field, c.tilt_deg), (30, "eps_q", -85.0));
+        // Family: same field, within 15° of −85° (80° and 88° are 15° and
+        // 7° away through vertical: 80° is not within, 88° is); step 40's
+        // 40° band is not.
+        let fam: Vec<(u32, f64)> = t.family.iter().map(|r| (r.step, r.tilt_deg)).collect();
+        assert_eq!(fam, vec![(20, 88.0), (30, -85.0)]);
+        let d = t.drift.unwrap();
+        assert_eq!((d.first_tilt_deg, d.last_tilt_deg), (88.0, -85.0));
+        // Unwrapped about −85°: 88° is −92°.
+        assert_eq!((d.min_tilt_deg, d.max_tilt_deg), (-92.0, -85.0));
+        // Paper strain 2.1 %: step 20 (2.0 %), its strongest band (the ε_v one).
+        let p = t.at_paper.unwrap();
+        assert_eq!((p.step, p.field), (20, "eps_v"));
+        // A paper strain with no output step within 0.3 %: none.
+        t.paper_eps1 = Some(0.05);
+        summarise(&mut t);
+        assert_eq!(t.at_paper, None);
+        // No paper strain: the clearest band stands for it.
+        t.paper_eps1 = None;
+        summarise(&mut t);
+        assert_eq!(t.at_paper, t.clearest);
+    }
+}
