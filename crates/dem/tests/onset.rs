@@ -12,7 +12,9 @@ const MPA: f64 = 1e6;
 /// increments: bulk slope dp/dΔn = 2 GPa up to `p_star`, 0.1 GPa after.
 fn bilinear(p_star: f64) -> (Vec<f64>, Vec<f64>) {
     let (k1, k2) = (2e9, 0.1e9);
-    let p: Vec<f64> = (0..=50).map(|k| 10.0 * MPA + 0.6 * MPA * k as f64).collect();
+    let p: Vec<f64> = (0..=50)
+        .map(|k| 10.0 * MPA + 0.6 * MPA * k as f64)
+        .collect();
     let dn = p
         .iter()
         .map(|&x| {
@@ -111,7 +113,10 @@ fn knee_survives_a_staircase() {
     // The early bursts (1.08e-3 together) stay under the offset; they and
     // the uneven collapse move P* by less than one increment (0.6 MPa)
     // from where the smooth curve has it.
-    assert!((k.p_star - offset_knee(28.0 * MPA)).abs() < 0.6 * MPA, "{k:?}");
+    assert!(
+        (k.p_star - offset_knee(28.0 * MPA)).abs() < 0.6 * MPA,
+        "{k:?}"
+    );
     // The first-increment rule (secant modulus below ½ of the largest so
     // far) stops before the early burst at 17.2 MPa (the one of 2 × an
     // elastic increment), at 16.6 MPa: why it was replaced.
@@ -169,7 +174,10 @@ fn knee_under_strain_control_with_pressure_drops() {
     // The envelope turns the drops into flat steps; the plateau rises at
     // 0.1 GPa, so the offset is reached 0.526 MPa past the knee as for a
     // pressure-controlled curve.
-    assert!((k.p_star - offset_knee(28.0 * MPA)).abs() < 0.05 * MPA, "{k:?}");
+    assert!(
+        (k.p_star - offset_knee(28.0 * MPA)).abs() < 0.05 * MPA,
+        "{k:?}"
+    );
 }
 
 /// Hydrostatic reference from 1 MPa (2 GPa, knee at 28 MPa) in 0.5 MPa rows.
@@ -194,7 +202,9 @@ fn departure_from_the_hydrostatic_curve() {
     // Sheared from σ3 = 10 MPa (0.1 MPa rows in p): the intact cell compacts
     // 15 % faster per unit p than the hydrostatic one (elastic mismatch,
     // under the ¼ tolerance), then from 15 MPa an extra 5e-9 /Pa.
-    let p: Vec<f64> = (0..=120).map(|k| 10.0 * MPA + 0.1 * MPA * k as f64).collect();
+    let p: Vec<f64> = (0..=120)
+        .map(|k| 10.0 * MPA + 0.1 * MPA * k as f64)
+        .collect();
     let dn: Vec<f64> = p
         .iter()
         .map(|&x| 1.15 * (x - 10.0 * MPA) / 2e9 + (x - 15.0 * MPA).max(0.0) * 5e-9)
@@ -220,7 +230,9 @@ fn departure_skips_an_early_burst_that_the_reference_outgrows() {
     // absolute tolerance 5e-4, so at that row the curve is "off"), then
     // the true departure at 20 MPa. By 17 MPa the tolerance ¼ r = 8.75e-4
     // exceeds the burst: it is not sustained, and C* is found at 20 MPa.
-    let p: Vec<f64> = (0..=150).map(|k| 10.0 * MPA + 0.1 * MPA * k as f64).collect();
+    let p: Vec<f64> = (0..=150)
+        .map(|k| 10.0 * MPA + 0.1 * MPA * k as f64)
+        .collect();
     let dn: Vec<f64> = p
         .iter()
         .map(|&x| {

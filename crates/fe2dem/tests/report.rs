@@ -349,17 +349,32 @@ fn every_figure_of_a_tiny_run_and_identical_regeneration() {
     // report.json: the stages, C*, the band at every output step, the clearest.
     let js: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
-    assert!((js["stages"]["yield_strain"].as_f64().unwrap() - 0.018).abs() < 1e-9, "{js}");
+    assert!(
+        (js["stages"]["yield_strain"].as_f64().unwrap() - 0.018).abs() < 1e-9,
+        "{js}"
+    );
     assert!(js["stages"]["yield_q"].as_f64().unwrap() > 0.0);
     assert!((js["stages"]["n_peak_strain"].as_f64().unwrap() - 0.019).abs() < 1e-9);
     assert!((js["stages"]["second_peak_strain"].as_f64().unwrap() - 0.045).abs() < 1e-9);
     assert!(js["p_star"].is_null());
-    assert!((js["c_star"].as_f64().unwrap() / 1e6 - 22.5).abs() <= 1.0, "{js}");
+    assert!(
+        (js["c_star"].as_f64().unwrap() / 1e6 - 22.5).abs() <= 1.0,
+        "{js}"
+    );
     let bands = js["bands"].as_array().unwrap();
     let steps: std::collections::BTreeSet<u64> =
         bands.iter().map(|b| b["step"].as_u64().unwrap()).collect();
-    assert!(steps.len() >= 5, "bands at every output step with a band: {steps:?}");
-    for key in ["eps1", "field", "tilt_deg", "angle_to_sigma1_deg", "strength"] {
+    assert!(
+        steps.len() >= 5,
+        "bands at every output step with a band: {steps:?}"
+    );
+    for key in [
+        "eps1",
+        "field",
+        "tilt_deg",
+        "angle_to_sigma1_deg",
+        "strength",
+    ] {
         assert!(bands.iter().all(|b| !b[key].is_null()), "{key}");
         assert!(!js["clearest_band"][key].is_null(), "clearest {key}");
     }

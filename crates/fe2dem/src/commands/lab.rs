@@ -637,8 +637,11 @@ fn hydrostatic_reference(
     let mut cell = rve.clone();
     let o = labtest::IsoOptions::new(p_max);
     let mut stepper = dem::Stepper::new();
-    dem::control::isotropic(&mut cell, &mut stepper, p0, o.servo)
-        .map_err(|e| bad(format!("bringing the cell to {p0:.4e} Pa for the hydrostatic reference: {e}")))?;
+    dem::control::isotropic(&mut cell, &mut stepper, p0, o.servo).map_err(|e| {
+        bad(format!(
+            "bringing the cell to {p0:.4e} Pa for the hydrostatic reference: {e}"
+        ))
+    })?;
     let res = labtest::isotropic(&mut cell, &o, &mut |m| tracing::debug!("hydrostatic: {m}"));
     write_curve(dir, &res.rows)?;
     if let Some(e) = res.failure {

@@ -28,7 +28,9 @@ fn num(v: f64) -> Value {
 /// The `report.json` object of a run.
 pub fn report_json(run: &RunDir, st: &Stages, on: &Onset, tl: &Timeline) -> Value {
     let g = &run.global;
-    let at = |i: Option<usize>, col: &[f64]| i.and_then(|i| col.get(i).copied()).map_or(Value::Null, num);
+    let at = |i: Option<usize>, col: &[f64]| {
+        i.and_then(|i| col.get(i).copied()).map_or(Value::Null, num)
+    };
     let band = |r: &super::timeline::BandRow| {
         json!({
             "step": r.step,

@@ -94,7 +94,9 @@ fn onset_of(run: &RunDir, reference: Option<&(Vec<f64>, Vec<f64>)>) -> anyhow::R
     let phi0 = g.porosity.first().copied().unwrap_or(f64::NAN);
     let d: Vec<f64> = g.porosity.iter().map(|v| phi0 - v).collect();
     if hydro {
-        let k = dem::onset::knee(&g.p, &d, &dem::onset::KneeRule::default()).ok().flatten();
+        let k = dem::onset::knee(&g.p, &d, &dem::onset::KneeRule::default())
+            .ok()
+            .flatten();
         return Ok(Onset {
             index: k.map(|k| k.index),
             hydro,
@@ -582,7 +584,10 @@ pub fn write_report_with(run_dir: &Path, opts: &ReportOptions) -> anyhow::Result
     sum.stages = st;
     sum.onset_p = onset_full.p;
     let paper_case = run.case.table2_case.as_deref().and_then(paper::case);
-    let tl = timeline::bands_over_run(&run, paper_case.and_then(|c| c.band_eps1_pct.map(|e| e / 100.0)));
+    let tl = timeline::bands_over_run(
+        &run,
+        paper_case.and_then(|c| c.band_eps1_pct.map(|e| e / 100.0)),
+    );
     missing.extend(tl.problems.iter().cloned());
     let mut md = String::new();
     let _ = writeln!(md, "# Report: {}\n", run.case.name);
@@ -733,7 +738,12 @@ pub fn write_report_with(run_dir: &Path, opts: &ReportOptions) -> anyhow::Result
                     &[],
                 ) {
                     Ok(f) => {
-                        embed(&mut md, run_dir, &f, &format!("{} at the paper's strains", q.title));
+                        embed(
+                            &mut md,
+                            run_dir,
+                            &f,
+                            &format!("{} at the paper's strains", q.title),
+                        );
                         sum.figures.extend(f);
                     }
                     Err(e) => missing.push(format!("paper-strain map of {}: {e:#}", q.column)),
