@@ -131,9 +131,9 @@ pub fn envelope(p: &[f64], dn: &[f64]) -> (Vec<f64>, Vec<f64>) {
     let m = p.len().min(dn.len());
     let (mut pe, mut de) = (Vec::with_capacity(m), Vec::with_capacity(m));
     let (mut pm, mut dm) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
-    for k in 0..m {
-        pm = pm.max(p[k]);
-        dm = dm.max(dn[k]);
+    for (&a, &b) in p.iter().zip(dn) {
+        pm = pm.max(a);
+        dm = dm.max(b);
         pe.push(pm);
         de.push(dm);
     }

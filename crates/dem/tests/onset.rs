@@ -84,20 +84,20 @@ fn staircase() -> (Vec<f64>, Vec<f64>) {
     let mut extra = 0.0;
     // Deterministic irregularity (no RNG needed).
     let jitter = [1.4, 0.3, 1.1, 0.2, 1.9, 0.6, 1.0, 0.1, 1.6, 0.8];
-    for k in 0..p.len() {
+    for (k, (d, &pk)) in dn.iter_mut().zip(&p).enumerate() {
         match k {
             5 => extra += 1.8e-4,
             12 => extra += 6.0e-4,
             21 => extra += 3.0e-4,
             _ => {}
         }
-        if p[k] > 28.0 * MPA {
+        if pk > 28.0 * MPA {
             // Replace the smooth post-knee increments by uneven ones with the
             // same mean.
             let inc = 0.6 * MPA / 0.1e9;
             extra += (jitter[k % jitter.len()] - 1.0) * inc;
         }
-        dn[k] += extra;
+        *d += extra;
     }
     (p, dn)
 }
