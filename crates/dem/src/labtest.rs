@@ -10,16 +10,22 @@
 //! start that are broken now.
 //!
 //! **P\* (isotropic knee).** The test loads in equal pressure increments,
-//! each converged by the servo. For increment k its secant bulk modulus is
-//! K_k = Δp/Δε_v. P\* is the pressure at the start of the first increment
-//! (after at least two) whose K_k is below `knee_ratio` (default ½) of the
-//! largest modulus of the increments before it: the pressure where pore
-//! collapse sets in and the cell suddenly softens.
+//! each converged by the servo. P\* is the knee of p against the porosity
+//! reduction by the offset rule of [`crate::onset::knee`] (inelastic
+//! porosity reduction `knee_offset`, default 0.005): the pressure where
+//! pore collapse sets in, robust to the bursts of a single cell. The
+//! former rule (the first increment whose secant modulus Δp/Δε_v falls
+//! below ½ of the largest before it) is kept as [`knee`]; it stops at the
+//! first burst.
 //!
-//! **C\* (biaxial yield).** The porosity reduction Δn = n_0 − n of the test
-//! is compared, at the same mean stress p, with a reference: the
-//! hydrostatic curve of the same cell when one is given (its Δn shifted to
-//! start at the test's initial p), else the initial linear trend of Δn
+//! **C\* (biaxial yield).** With a hydrostatic curve of the same cell
+//! (starting at or below σ3), C\* is where the test's porosity reduction
+//! departs from it for good, by the rule of [`crate::onset::departure`]
+//! (`BiaxOptions::departure`), as the paper defines it (Fig. 9). Without
+//! one, the former rule below is used, and `rve envelope` runs the
+//! hydrostatic curve itself. Former rule: the porosity reduction Δn =
+//! n_0 − n of the test is compared, at the same mean stress p, with the
+//! initial linear trend of Δn
 //! versus p fitted (least squares, through the start point) to the rows
 //! before the first bond breaks (at least [`MIN_FIT_ROWS`] rows). C\* is
 //! the first row, searched from the first bond break on, where
@@ -167,12 +173,12 @@ pub struct IsoOptions {
     pub increments: usize,
     /// Servo settings of each increment.
     pub servo: ServoSettings,
-    /// P*: the modulus ratio of the knee criterion.
-    pub knee_ratio: f64,
+    /// P*: the inelastic porosity reduction of the offset rule.
+    pub knee_offset: f64,
 }
 
 impl IsoOptions {
-    /// Defaults: 50 increments, unbalanced tolerance 1e-2, knee ratio ½.
+    /// Defaults: 50 increments, unbalanced tolerance 1e-2, knee offset 0.005.
     pub fn new(p_max: f64) -> Self {
         IsoOptions {
             p_max,
@@ -182,7 +188,7 @@ impl IsoOptions {
                 max_steps: 2_000_000,
                 ..ServoSettings::default()
             },
-            knee_ratio: 0.5,
+            knee_offset: crate::onset::KneeRule::default().offset,
         }
     }
 }
@@ -224,7 +230,7 @@ pub fn isotropic(rve: &mut Rve, opts: &IsoOptions, log: &mut dyn FnMut(&str)) ->
             }
         }
     }
-    let p_star = knee(&rows, opts.knee_ratio);
+    let p_star = iso_knee(&rows, opts.knee_offset).map(|k| k.p_star);
     IsoResult {
         rows,
         p_star,
@@ -232,7 +238,23 @@ pub fn isotropic(rve: &mut Rve, opts: &IsoOptions, log: &mut dyn FnMut(&str)) ->
     }
 }
 
-/// The knee P* of an isotropic curve (see the module documentation).
+/// The offset knee of an isotropic curve ([`crate::onset::knee`] on p
+/// against n₀ − n, offset `offset`); None without a knee or with too few rows.
+pub fn iso_knee(rows: &[Row], offset: f64) -> Option<crate::onset::Knee> {
+    let n0 = rows.first()?.porosity;
+    let p: Vec<f64> = rows.iter().map(|r| r.p).collect();
+    let dn: Vec<f64> = rows.iter().map(|r| n0 - r.porosity).collect();
+    let rule = crate::onset::KneeRule {
+        offset,
+        ..Default::default()
+    };
+    crate::onset::knee(&p, &dn, &rule).ok().flatten()
+}
+
+/// The former knee rule: the pressure at the start of the first increment
+/// (after at least two) whose secant bulk modulus Δp/Δε_v is below `ratio`
+/// × the largest before it. Stops at the first burst of a single cell;
+/// [`iso_knee`] replaces it.
 pub fn knee(rows: &[Row], ratio: f64) -> Option<f64> {
     let mut kmax: f64 = 0.0;
     for k in 1..rows.len() {
@@ -286,6 +308,9 @@ pub struct BiaxOptions {
     pub threshold: f64,
     /// C* criterion: absolute threshold on the porosity deviation.
     pub abs_threshold: f64,
+    /// C* against a hydrostatic curve: the departure rule.
+    #[serde(default)]
+    pub departure: crate::onset::DepartureRule,
 }
 
 impl BiaxOptions {
@@ -305,6 +330,7 @@ impl BiaxOptions {
             consolidate: true,
             threshold: 0.1,
             abs_threshold: 2e-4,
+            departure: crate::onset::DepartureRule::default(),
         }
     }
 }
@@ -389,7 +415,16 @@ pub fn biaxial(
         }
     }
     rve.cell.vel_grad = Matrix2::zeros();
-    let yield_index = yield_point(&rows, hydrostatic, opts.threshold, opts.abs_threshold);
+    let yield_index = match hydrostatic {
+        Some(h) => match departure_point(&rows, h, &opts.departure) {
+            Ok(k) => k,
+            Err(e) => {
+                log(&format!("C*: {e}"));
+                None
+            }
+        },
+        None => yield_point(&rows, None, opts.threshold, opts.abs_threshold),
+    };
     Ok(BiaxResult {
         rows,
         consolidation,
@@ -397,6 +432,25 @@ pub fn biaxial(
         sigma3_error,
         steps,
     })
+}
+
+/// C* of a biaxial curve against a hydrostatic (p, porosity) curve by
+/// [`crate::onset::departure`]: the row index, None without a departure.
+pub fn departure_point(
+    rows: &[Row],
+    hydrostatic: &[(f64, f64)],
+    rule: &crate::onset::DepartureRule,
+) -> Result<Option<usize>, crate::onset::OnsetError> {
+    let Some(first) = rows.first() else {
+        return Ok(None);
+    };
+    let n0 = first.porosity;
+    let p: Vec<f64> = rows.iter().map(|r| r.p).collect();
+    let dn: Vec<f64> = rows.iter().map(|r| n0 - r.porosity).collect();
+    let nh0 = hydrostatic.first().map_or(0.0, |h| h.1);
+    let hp: Vec<f64> = hydrostatic.iter().map(|h| h.0).collect();
+    let hd: Vec<f64> = hydrostatic.iter().map(|h| nh0 - h.1).collect();
+    Ok(crate::onset::departure(&p, &dn, (&hp, &hd), rule)?.map(|d| d.index))
 }
 
 /// Rows of the linear fit of the C* criterion, at least.
