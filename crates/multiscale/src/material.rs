@@ -572,7 +572,7 @@ impl BatchMaterial for DemMaterial {
             .iter()
             .map(|m| m.iter().fold(0.0f64, |a, v| a.max(v.abs())))
             .enumerate()
-            .find(|(_, m)| !(*m <= MAX_INCREMENT))
+            .find(|(_, m)| m.is_nan() || *m > MAX_INCREMENT)
         {
             return Err(MaterialError::Failed {
                 gauss_point: g,
