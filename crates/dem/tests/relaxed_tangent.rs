@@ -41,8 +41,10 @@ fn square(bonded: bool) -> Rve {
         }
     }
     let side = N as f64 * a;
-    let mut m = Material::default();
-    m.thickness = T;
+    let m = Material {
+        thickness: T,
+        ..Default::default()
+    };
     let mut rve = cell_of(
         Matrix2::new(side, 0.0, 0.0, side),
         pos,
