@@ -89,11 +89,71 @@ impl fmt::Display for InputError {
     }
 }
 
-impl std::error::Error for InputError {
-    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+/// `Display` already includes the operating system's error of
+/// [`InputError::Io`], so no cause is chained (it would be printed twice).
+impl std::error::Error for InputError {}
+
+impl InputError {
+    /// True when the error is the input's fault (exit status 2): anything
+    /// but an I/O failure of an existing, readable file.
+    pub fn is_bad_input(&self) -> bool {
         match self {
-            InputError::Io { err, .. } => Some(err),
-            _ => None,
+            InputError::Io { err, .. } => {
+                use std::io::ErrorKind as K;
+                matches!(
+                    err.kind(),
+                    K::NotFound
+                        | K::InvalidData
+                        | K::IsADirectory
+                        | K::NotADirectory
+                        | K::PermissionDenied
+                        | K::InvalidInput
+                )
+            }
+            _ => true,
+        }
+    }
+}
+
+/// Reads a text file: UTF-8 (an invalid byte is an error naming its line),
+/// a leading byte-order mark dropped; a directory is an error of its own.
+pub fn read_text(path: &std::path::Path) -> Result<String, InputError> {
+    let name = path.display().to_string();
+    if path.is_dir() {
+        return Err(InputError::File {
+            source: name,
+            reason: "is a directory, not a file".into(),
+        });
+    }
+    let bytes = std::fs::read(path).map_err(|err| InputError::Io {
+        source_name: name.clone(),
+        err,
+    })?;
+    text_from_bytes(bytes, &name)
+}
+
+/// UTF-8 text of `bytes` without a leading byte-order mark; `source` names
+/// it in the error.
+pub fn text_from_bytes(bytes: Vec<u8>, source: &str) -> Result<String, InputError> {
+    match String::from_utf8(bytes) {
+        Ok(mut s) => {
+            if s.starts_with('\u{feff}') {
+                s.drain(..'\u{feff}'.len_utf8());
+            }
+            Ok(s)
+        }
+        Err(e) => {
+            let at = e.utf8_error().valid_up_to();
+            let bytes = e.as_bytes();
+            let line = 1 + bytes[..at].iter().filter(|&&b| b == b'\n').count();
+            Err(InputError::Line {
+                source: source.to_string(),
+                line,
+                reason: format!(
+                    "not UTF-8 text: invalid byte 0x{:02x} at byte offset {at}",
+                    bytes[at]
+                ),
+            })
         }
     }
 }

@@ -11,6 +11,7 @@ pub mod cell;
 pub mod contacts;
 pub mod control;
 pub mod error;
+pub mod frame;
 pub mod homogenize;
 pub mod io;
 pub mod kernel;

@@ -88,7 +88,7 @@ pub struct DemSettings {
     pub dt_safety: f64,
     /// `steps_per_strain` — DEM steps per unit strain: a deformation increment
     /// ∇Δu is applied over n = max(⌊steps_per_strain · max|∇Δu_ij|⌋, 2) steps.
-    /// Must be ≥ 1. Default 1e5.
+    /// Must be in [1, 1e12]. Default 1e5.
     pub steps_per_strain: f64,
 }
 
@@ -121,9 +121,9 @@ fn check(
     what: &str,
 ) -> Result<(), (&'static str, String)> {
     if !value.is_finite() {
-        Err((key, format!("must be a finite number, found {value}")))
+        Err((key, format!("must be a finite number, found {value:?}")))
     } else if !ok {
-        Err((key, format!("must be {what}, found {value}")))
+        Err((key, format!("must be {what}, found {value:?}")))
     } else {
         Ok(())
     }
@@ -196,8 +196,8 @@ impl DemSettings {
         check(
             "steps_per_strain",
             d.steps_per_strain,
-            d.steps_per_strain >= 1.0,
-            ">= 1",
+            (1.0..=1e12).contains(&d.steps_per_strain),
+            "in [1, 1e12]",
         )?;
         Ok(())
     }
@@ -231,12 +231,8 @@ pub fn parse_material_toml(text: &str, source: &str) -> Result<MaterialFile, Inp
 
 /// Reads and parses a material file.
 pub fn load_material_file(path: &Path) -> Result<MaterialFile, InputError> {
-    let name = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|err| InputError::Io {
-        source_name: name.clone(),
-        err,
-    })?;
-    parse_material_toml(&text, &name)
+    let text = crate::error::read_text(path)?;
+    parse_material_toml(&text, &path.display().to_string())
 }
 
 /// Splits a TOML key path (`a . "b".c`) into its parts, unquoted.

@@ -6,6 +6,7 @@
 use crate::cell::PeriodicCell;
 use crate::contacts::{PairState, canonical};
 use crate::error::InputError;
+use crate::frame::{self, FrameSpec};
 use crate::io::xyr::{PairLine, XyrPacking};
 use crate::material::{DemSettings, Material};
 use crate::particles::Particles;
@@ -15,8 +16,9 @@ use std::path::Path;
 
 /// First bytes of a `.pack` file.
 pub const PACK_MAGIC: &[u8; 8] = b"FE2DEMPK";
-/// Current `.pack` format version.
-pub const PACK_VERSION: u32 = 1;
+/// Current `.pack` format version (2: with length and checksum; version 1
+/// files, without, are still read).
+pub const PACK_VERSION: u32 = 2;
 
 /// Build a cell from an imported packing. Contacts are detected from
 /// overlaps (normal forces from δ); `bond` lines make bonded contacts (also
@@ -138,38 +140,57 @@ pub fn rve_to_xyr(rve: &Rve, comments: Vec<String>) -> XyrPacking {
     out
 }
 
-/// Encode a cell as `.pack` bytes: magic, version (u32 LE), zstd(postcard(Rve)).
+/// The `.pack` frame: magic, version, length, checksum (see [`crate::frame`]).
+pub const PACK_FRAME: FrameSpec = FrameSpec {
+    magic: PACK_MAGIC,
+    version: PACK_VERSION,
+    what: "fe2dem .pack file",
+};
+
+/// Largest uncompressed cell state read from a `.pack` (256 MiB, about a
+/// million disks); a larger one is refused before it is inflated.
+pub const PACK_MAX_BYTES: u64 = 256 << 20;
+
+/// Encode a cell as `.pack` bytes: the checksummed frame around
+/// zstd(postcard(Rve)).
 pub fn encode_pack(rve: &Rve) -> Vec<u8> {
     let raw = postcard::to_allocvec(rve).expect("serialising plain data cannot fail");
-    let body = zstd::encode_all(&raw[..], 3).expect("compressing into memory cannot fail");
-    let mut out = Vec::with_capacity(12 + body.len());
-    out.extend_from_slice(PACK_MAGIC);
-    out.extend_from_slice(&PACK_VERSION.to_le_bytes());
-    out.extend_from_slice(&body);
-    out
+    frame::encode(&PACK_FRAME, &raw, 3)
 }
 
-/// Decode `.pack` bytes, checking magic, version and the state's consistency.
+/// Decode `.pack` bytes, checking the frame (magic, version, checksum, size
+/// cap), the state's consistency and the embedded `[material]` and `[dem]`
+/// exactly as a material file's.
 pub fn decode_pack(bytes: &[u8], source: &str) -> Result<Rve, InputError> {
+    decode_pack_checked(bytes, source).map(|(rve, _)| rve)
+}
+
+/// [`decode_pack`], also telling whether the file carried a checksum (false
+/// for a version-1 file, read unchecked).
+pub fn decode_pack_checked(bytes: &[u8], source: &str) -> Result<(Rve, bool), InputError> {
     let err = |reason: String| InputError::File {
         source: source.to_string(),
         reason,
     };
-    if bytes.len() < 12 || &bytes[..8] != PACK_MAGIC {
-        return Err(err("not an fe2dem .pack file (bad magic bytes)".into()));
-    }
-    let version = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]);
-    if version != PACK_VERSION {
-        return Err(err(format!(
-            "unsupported .pack version {version} (this build reads version {PACK_VERSION})"
-        )));
-    }
-    let raw =
-        zstd::decode_all(&bytes[12..]).map_err(|e| err(format!("corrupt compressed data: {e}")))?;
+    let d = frame::decode(&PACK_FRAME, bytes, PACK_MAX_BYTES).map_err(err)?;
     let rve: Rve =
-        postcard::from_bytes(&raw).map_err(|e| err(format!("corrupt packing data: {e}")))?;
-    rve.check_consistency().map_err(err)?;
-    Ok(rve)
+        postcard::from_bytes(&d.payload).map_err(|e| err(format!("corrupt packing data: {e}")))?;
+    validate_embedded(&rve).map_err(err)?;
+    Ok((rve, d.checked))
+}
+
+/// The checks of a cell read from a file: the embedded material and DEM
+/// settings as a material file's, the state's consistency, and finite
+/// derived quantities.
+pub fn validate_embedded(rve: &Rve) -> Result<(), String> {
+    rve.material
+        .validate()
+        .map_err(|(k, r)| format!("embedded `material.{k}` {r}"))?;
+    rve.dem
+        .validate()
+        .map_err(|(k, r)| format!("embedded `dem.{k}` {r}"))?;
+    rve.check_consistency()?;
+    rve.check_derived()
 }
 
 /// Write a `.pack` file atomically (temporary file, then rename).
@@ -180,7 +201,10 @@ pub fn save_pack(rve: &Rve, path: &Path) -> Result<(), InputError> {
         source_name: path.display().to_string(),
         err: e,
     };
-    std::fs::write(&tmp, bytes).map_err(io)?;
+    if let Err(e) = std::fs::write(&tmp, bytes) {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(io(e));
+    }
     std::fs::rename(&tmp, path).map_err(io)
 }
 

@@ -92,6 +92,12 @@ impl Rve {
 
     /// Update material / DEM settings (recomputes masses, stiffnesses of
     /// listed pairs and dt). Bond strengths already assigned are kept.
+    ///
+    /// The stored contact forces follow the new stiffnesses: F_n = k_n δ is
+    /// scaled by k_n'/k_n and the shear force (the shear spring's stretch
+    /// times k_t) by k_t'/k_t, so that the cell's stress is the one of its
+    /// geometry under the new material (unchanged stiffnesses leave every
+    /// bit as it was).
     pub fn set_material(&mut self, material: Material, dem: DemSettings) {
         self.material = material;
         self.dem = dem;
@@ -102,8 +108,24 @@ impl Rve {
                 self.parts.radius[self.pairs.j[p] as usize],
             );
             let kn = material.contact_modulus * 2.0 * ri * rj / (ri + rj);
+            let kt = material.stiffness_ratio * kn;
+            let (kn0, kt0) = (self.pairs.kn[p], self.pairs.kt[p]);
+            if kn != kn0 {
+                self.pairs.fn_[p] = if kn0 != 0.0 {
+                    self.pairs.fn_[p] * (kn / kn0)
+                } else {
+                    kn * self.geometry(p).1.max(0.0)
+                };
+            }
+            if kt != kt0 {
+                self.pairs.fs[p] = if kt0 != 0.0 {
+                    self.pairs.fs[p] * (kt / kt0)
+                } else {
+                    0.0
+                };
+            }
             self.pairs.kn[p] = kn;
-            self.pairs.kt[p] = material.stiffness_ratio * kn;
+            self.pairs.kt[p] = kt;
         }
         self.dt = self.auto_dt();
     }
@@ -245,9 +267,18 @@ impl Rve {
             .iter()
             .flatten()
             .chain(p.vel.iter().flatten())
+            .chain(&p.ang_vel)
+            .chain(&p.rot)
             .any(|v| !v.is_finite())
         {
             return Err("a disk has a non-finite position or velocity".into());
+        }
+        let v = &self.verlet;
+        if !(v.pos_ref.is_empty() || v.pos_ref.len() == n)
+            || !(v.skin.is_finite() && v.skin >= 0.0)
+            || v.pos_ref.iter().flatten().any(|x| !x.is_finite())
+        {
+            return Err("the neighbour-list state does not match the disks".into());
         }
         let area = self.cell.area();
         if area.is_nan() || area <= 0.0 || self.cell.h.iter().any(|v| !v.is_finite()) {
@@ -255,6 +286,58 @@ impl Rve {
         }
         if self.dt.is_nan() || self.dt <= 0.0 || !self.dt.is_finite() {
             return Err(format!("the time step {} is not positive", self.dt));
+        }
+        Ok(())
+    }
+
+    /// Checks the quantities derived from the state and the material: disk
+    /// masses, pair stiffnesses, forces, bond strengths, the time step and
+    /// the homogenised stress must be finite. The message names the likely
+    /// source (a material value too large, or a damaged state).
+    pub fn check_derived(&self) -> Result<(), String> {
+        let m = &self.material;
+        let p = &self.parts;
+        if p.mass
+            .iter()
+            .chain(&p.inertia)
+            .any(|v| !(v.is_finite() && *v > 0.0))
+        {
+            return Err(format!(
+                "a disk mass or moment of inertia is not a positive finite number (material.density = {:e}, material.thickness = {:e})",
+                m.density, m.thickness
+            ));
+        }
+        let q = &self.pairs;
+        if q.kn.iter().chain(&q.kt).any(|v| !v.is_finite()) {
+            return Err(format!(
+                "a contact stiffness is not finite (material.contact_modulus = {:e}, material.stiffness_ratio = {:e})",
+                m.contact_modulus, m.stiffness_ratio
+            ));
+        }
+        if q.an.iter().chain(&q.at).any(|v| !v.is_finite()) {
+            return Err(format!(
+                "a bond strength is not finite (material.normal_cohesion = {:e}, material.shear_cohesion = {:e})",
+                m.normal_cohesion, m.shear_cohesion
+            ));
+        }
+        if q.fn_.iter().chain(&q.fs).any(|v| !v.is_finite()) {
+            return Err(format!(
+                "a contact force is not finite (material.contact_modulus = {:e})",
+                m.contact_modulus
+            ));
+        }
+        if !(self.dt.is_finite() && self.dt > 0.0) {
+            return Err(format!(
+                "the time step {:e} s is not a positive finite number (dem.dt = {:e}, dem.dt_safety = {:e}, material.contact_modulus = {:e})",
+                self.dt, self.dem.dt, self.dem.dt_safety, m.contact_modulus
+            ));
+        }
+        let s = crate::homogenize::stress(self);
+        if s.iter().any(|v| !v.is_finite()) {
+            return Err(format!(
+                "the cell's stress is not finite: the contact forces overflow (material.contact_modulus = {:e})",
+                m.contact_modulus
+            ));
         }
         Ok(())
     }

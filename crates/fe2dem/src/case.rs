@@ -15,7 +15,7 @@
 //! [output]                        # every, checkpoint_every, history_points, snapshot_points, snapshot_every
 //! ```
 
-use dem::material::{DemSettings, Material, key_line, toml_error};
+use dem::material::{DemSettings, Material, toml_error};
 use multiscale::heterogeneity::Heterogeneity;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -263,6 +263,13 @@ impl Default for OutputTable {
     }
 }
 
+/// Smallest Newton tolerance: a ratio below it is below double precision.
+pub const MIN_TOLERANCE: f64 = 1e-14;
+/// Most Newton iterations per (sub-)step.
+pub const MAX_ITERATIONS: usize = 1000;
+/// Deepest step cutting (the smallest sub-step is 2^−20 of a step).
+pub const MAX_CUTS: usize = 20;
+
 /// A case-file error: names the file, the key and its line.
 fn key_err(text: &str, source: &str, table: &str, key: &str, reason: String) -> anyhow::Error {
     crate::commands::BadInput(
@@ -286,12 +293,8 @@ impl Case {
 
     /// Read a case file.
     pub fn load(path: &Path) -> anyhow::Result<Case> {
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            crate::commands::BadInput(format!(
-                "{}: cannot read the case file: {e}",
-                path.display()
-            ))
-        })?;
+        let text = dem::error::read_text(path)
+            .map_err(|e| crate::commands::BadInput(format!("cannot read the case file: {e}")))?;
         let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("case");
         Case::parse(&text, &path.display().to_string(), stem)
     }
@@ -305,7 +308,7 @@ impl Case {
                 source,
                 "specimen",
                 "width",
-                format!("must be > 0 (m), found {}", s.width),
+                format!("must be > 0 (m), found {:?}", s.width),
             ));
         }
         if !pos(s.height) {
@@ -314,7 +317,7 @@ impl Case {
                 source,
                 "specimen",
                 "height",
-                format!("must be > 0 (m), found {}", s.height),
+                format!("must be > 0 (m), found {:?}", s.height),
             ));
         }
         if s.nx == 0 || s.nx > 1000 {
@@ -343,7 +346,7 @@ impl Case {
                 "loading",
                 "confining_pressure",
                 format!(
-                    "must be > 0 (Pa, compression positive), found {}",
+                    "must be > 0 (Pa, compression positive), found {:?}",
                     l.confining_pressure
                 ),
             ));
@@ -354,7 +357,7 @@ impl Case {
                 source,
                 "loading",
                 "strain_per_step",
-                format!("must be in (0, 0.05), found {}", l.strain_per_step),
+                format!("must be in (0, 0.05), found {:?}", l.strain_per_step),
             ));
         }
         if l.kind == LoadingKind::Hydrostatic {
@@ -365,18 +368,22 @@ impl Case {
                     "loading",
                     "final_pressure",
                     format!(
-                        "a hydrostatic test needs final_pressure > 0 (Pa), found {}",
+                        "a hydrostatic test needs final_pressure > 0 (Pa), found {:?}",
                         l.final_pressure
                     ),
                 ));
             }
-            if l.steps == 0 {
+            if l.steps == 0 || l.steps > crate::limits::MAX_LOAD_STEPS {
                 return Err(key_err(
                     text,
                     source,
                     "loading",
                     "steps",
-                    "a hydrostatic test needs steps ≥ 1".into(),
+                    format!(
+                        "a hydrostatic test needs steps in 1..={}, found {}",
+                        crate::limits::MAX_LOAD_STEPS,
+                        l.steps
+                    ),
                 ));
             }
         } else if !(l.axial_strain.is_finite()
@@ -389,10 +396,25 @@ impl Case {
                 "loading",
                 "axial_strain",
                 format!(
-                    "must be in [strain_per_step, 0.5), found {}",
+                    "must be in [strain_per_step, 0.5), found {:?}",
                     l.axial_strain
                 ),
             ));
+        }
+        if l.kind == LoadingKind::Biaxial {
+            let n = crate::limits::load_steps_f64(self);
+            if n > crate::limits::MAX_LOAD_STEPS as f64 {
+                return Err(key_err(
+                    text,
+                    source,
+                    "loading",
+                    "strain_per_step",
+                    format!(
+                        "axial_strain / strain_per_step = {n:e} load steps, above the limit of {}",
+                        crate::limits::MAX_LOAD_STEPS
+                    ),
+                ));
+            }
         }
         match (&self.cell, &self.elastic) {
             (Some(_), Some(_)) => {
@@ -417,7 +439,7 @@ impl Case {
                         source,
                         "elastic",
                         "young",
-                        format!("must be > 0 (Pa), found {}", e.young),
+                        format!("must be > 0 (Pa), found {:?}", e.young),
                     ));
                 }
                 if !(e.poisson.is_finite() && e.poisson > -1.0 && e.poisson < 0.5) {
@@ -426,7 +448,7 @@ impl Case {
                         source,
                         "elastic",
                         "poisson",
-                        format!("must be in (-1, 0.5), found {}", e.poisson),
+                        format!("must be in (-1, 0.5), found {:?}", e.poisson),
                     ));
                 }
             }
@@ -443,13 +465,23 @@ impl Case {
             return Err(key_err(text, source, "dem", key, reason));
         }
         if let Err(e) = self.heterogeneity.validate() {
-            return Err(key_err(
-                text,
-                source,
-                "heterogeneity",
-                "kind",
-                e.to_string(),
-            ));
+            // The error names its key (`heterogeneity.cv` …): point at that line.
+            let key = match &e {
+                multiscale::MultiscaleError::InvalidParameter { what, .. } => {
+                    what.strip_prefix("heterogeneity.").unwrap_or("kind")
+                }
+                _ => "kind",
+            };
+            let reason = match &e {
+                multiscale::MultiscaleError::InvalidParameter { reason, .. } => reason.clone(),
+                other => other.to_string(),
+            };
+            return Err(key_err(text, source, "heterogeneity", key, reason));
+        }
+        if let Heterogeneity::WeakPoints(w) = &self.heterogeneity
+            && let Some(points) = &w.points
+        {
+            self.check_inside(text, source, "heterogeneity", "points", points)?;
         }
         let n = &self.newton;
         if !(n.tolerance.is_finite() && n.tolerance > 0.0 && n.tolerance < 1.0) {
@@ -458,7 +490,7 @@ impl Case {
                 source,
                 "newton",
                 "tolerance",
-                format!("must be in (0, 1), found {}", n.tolerance),
+                format!("must be in (0, 1), found {:?}", n.tolerance),
             ));
         }
         if !(n.force_tolerance.is_finite() && n.force_tolerance > 0.0 && n.force_tolerance < 1.0) {
@@ -467,7 +499,7 @@ impl Case {
                 source,
                 "newton",
                 "force_tolerance",
-                format!("must be in (0, 1), found {}", n.force_tolerance),
+                format!("must be in (0, 1), found {:?}", n.force_tolerance),
             ));
         }
         if !(n.secant_floor.is_finite() && (-1.0..=1.0).contains(&n.secant_floor)) {
@@ -476,7 +508,7 @@ impl Case {
                 source,
                 "newton",
                 "secant_floor",
-                format!("must be in [-1, 1], found {}", n.secant_floor),
+                format!("must be in [-1, 1], found {:?}", n.secant_floor),
             ));
         }
         if !(n.secant_min_step.is_finite() && (0.0..1.0).contains(&n.secant_min_step)) {
@@ -485,16 +517,55 @@ impl Case {
                 source,
                 "newton",
                 "secant_min_step",
-                format!("must be in [0, 1), found {}", n.secant_min_step),
+                format!("must be in [0, 1), found {:?}", n.secant_min_step),
             ));
         }
-        if n.max_iterations == 0 {
+        if n.tolerance < MIN_TOLERANCE {
+            return Err(key_err(
+                text,
+                source,
+                "newton",
+                "tolerance",
+                format!(
+                    "must be at least {MIN_TOLERANCE:e} (a ratio below double precision), found {:?}",
+                    n.tolerance
+                ),
+            ));
+        }
+        if n.force_tolerance < MIN_TOLERANCE {
+            return Err(key_err(
+                text,
+                source,
+                "newton",
+                "force_tolerance",
+                format!(
+                    "must be at least {MIN_TOLERANCE:e} (a ratio below double precision), found {:?}",
+                    n.force_tolerance
+                ),
+            ));
+        }
+        if n.max_iterations == 0 || n.max_iterations > MAX_ITERATIONS {
             return Err(key_err(
                 text,
                 source,
                 "newton",
                 "max_iterations",
-                "must be at least 1".into(),
+                format!(
+                    "must be in 1..={MAX_ITERATIONS}, found {}",
+                    n.max_iterations
+                ),
+            ));
+        }
+        if n.max_cuts > MAX_CUTS {
+            return Err(key_err(
+                text,
+                source,
+                "newton",
+                "max_cuts",
+                format!(
+                    "must be in 0..={MAX_CUTS} (the smallest sub-step is 2^-max_cuts of a step), found {}",
+                    n.max_cuts
+                ),
             ));
         }
         let o = &self.output;
@@ -513,8 +584,38 @@ impl Case {
                 ));
             }
         }
-        if key_line(text, "", "cell").is_some() {
-            // `cell = …` as a plain key instead of a table is caught by serde; nothing to do.
+        self.check_inside(text, source, "output", "history_points", &o.history_points)?;
+        self.check_inside(text, source, "output", "snapshot_points", &o.snapshot_points)?;
+        Ok(())
+    }
+
+    /// Points (reference coordinates) must lie in the specimen
+    /// [0, width] × [0, height].
+    fn check_inside(
+        &self,
+        text: &str,
+        source: &str,
+        table: &str,
+        key: &str,
+        points: &[[f64; 2]],
+    ) -> anyhow::Result<()> {
+        let (w, h) = (self.specimen.width, self.specimen.height);
+        for (k, p) in points.iter().enumerate() {
+            let inside = p.iter().all(|v| v.is_finite())
+                && (0.0..=w).contains(&p[0])
+                && (0.0..=h).contains(&p[1]);
+            if !inside {
+                return Err(key_err(
+                    text,
+                    source,
+                    table,
+                    key,
+                    format!(
+                        "point {k} [{:?}, {:?}] lies outside the specimen [0, {w:?}] x [0, {h:?}] (m)",
+                        p[0], p[1]
+                    ),
+                ));
+            }
         }
         Ok(())
     }

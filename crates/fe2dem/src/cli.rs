@@ -36,9 +36,19 @@ pub enum Command {
         /// Worker threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
-        /// Continue a killed run from its last checkpoint.
-        #[arg(long)]
+        /// Continue a killed or failed run from its last checkpoint (only
+        /// [newton], [output] except history_points, loading.axial_strain,
+        /// name and description may have changed).
+        #[arg(long, conflicts_with = "overwrite")]
         resume: bool,
+        /// Clear the output folder first; only a folder that holds an
+        /// fe2dem run (its case.toml and run.log) is cleared.
+        #[arg(long)]
+        overwrite: bool,
+        /// Run even when the work estimate is above the limit (README,
+        /// "Limits"); the memory limit is never overridden.
+        #[arg(long)]
+        force: bool,
         /// Do not write the report (figures, report.md) at the end.
         #[arg(long)]
         no_report: bool,
@@ -105,6 +115,12 @@ pub enum RveCommand {
         /// The `.pack` to write.
         #[arg(long)]
         out: PathBuf,
+    },
+    /// Rewrite `.pack` files in the current format (with a checksum), in place.
+    Upgrade {
+        /// The `.pack` files.
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
     },
     /// Export a `.pack` as `.xyr` text.
     Export {

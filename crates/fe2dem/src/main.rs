@@ -3,8 +3,10 @@
 mod case;
 mod cli;
 mod commands;
+mod limits;
 mod output;
 mod report;
+mod resume;
 mod run;
 
 use clap::Parser;
@@ -36,7 +38,18 @@ fn main() {
             resume,
             no_report,
             stop_after,
-        } => run::run_command(&case, out, threads, resume, stop_after, !no_report),
+            overwrite,
+            force,
+        } => run::run_command(run::RunArgs {
+            case,
+            out,
+            threads,
+            resume,
+            stop_after,
+            report: !no_report,
+            overwrite,
+            force,
+        }),
         Command::Report {
             run_dir,
             compare,

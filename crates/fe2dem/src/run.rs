@@ -27,8 +27,13 @@ use std::time::Instant;
 /// The built-in demo case (a reduced Case I).
 pub const DEMO_CASE: &str = include_str!("../../../cases/demo.toml");
 
-const CHECKPOINT_MAGIC: &[u8; 8] = b"FE2DEMCK";
-const CHECKPOINT_VERSION: u32 = 1;
+/// The checkpoint frame (magic, version, length, checksum; see
+/// [`dem::frame`]). Version 1 files (no checksum) are still read.
+const CHECKPOINT_FRAME: dem::frame::FrameSpec = dem::frame::FrameSpec {
+    magic: b"FE2DEMCK",
+    version: 2,
+    what: "fe2dem checkpoint",
+};
 
 /// Everything needed to continue a run.
 #[derive(Serialize, Deserialize)]
@@ -48,35 +53,35 @@ struct Checkpoint {
 fn save_checkpoint(path: &Path, ck: &Checkpoint) -> anyhow::Result<()> {
     let raw = postcard::to_allocvec(ck).context("encoding the checkpoint")?;
     // Level 1: a Case I checkpoint holds ~100 MB of cell state, written every step.
-    let body = zstd::encode_all(&raw[..], 1).context("compressing the checkpoint")?;
+    let bytes = dem::frame::encode(&CHECKPOINT_FRAME, &raw, 1);
     let tmp = path.with_extension("bin.tmp");
-    let mut f =
-        std::fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
-    f.write_all(CHECKPOINT_MAGIC)?;
-    f.write_all(&CHECKPOINT_VERSION.to_le_bytes())?;
-    f.write_all(&body)?;
-    f.sync_all()?;
-    drop(f);
+    let written = (|| -> std::io::Result<()> {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(&bytes)?;
+        f.sync_all()
+    })();
+    if let Err(e) = written {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(anyhow::Error::new(e).context(format!("writing {}", tmp.display())));
+    }
     std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))?;
     Ok(())
 }
 
 fn load_checkpoint(path: &Path) -> anyhow::Result<Checkpoint> {
     let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
-    if bytes.len() < 12 || &bytes[..8] != CHECKPOINT_MAGIC {
-        return Err(BadInput(format!("{}: not an fe2dem checkpoint", path.display())).into());
+    let cap = crate::limits::available_memory().unwrap_or(u64::MAX) / 2;
+    let d = dem::frame::decode(&CHECKPOINT_FRAME, &bytes, cap)
+        .map_err(|e| BadInput(format!("{}: {e}", path.display())))?;
+    if !d.checked {
+        eprintln!(
+            "warning: {}: a version-{} checkpoint without a checksum, read unchecked",
+            path.display(),
+            d.version
+        );
     }
-    let v = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]);
-    if v != CHECKPOINT_VERSION {
-        return Err(BadInput(format!(
-            "{}: checkpoint version {v}, this build reads version {CHECKPOINT_VERSION}",
-            path.display()
-        ))
-        .into());
-    }
-    let raw = zstd::decode_all(&bytes[12..])
-        .with_context(|| format!("{}: corrupt checkpoint", path.display()))?;
-    postcard::from_bytes(&raw).with_context(|| format!("{}: corrupt checkpoint", path.display()))
+    postcard::from_bytes(&d.payload)
+        .map_err(|e| BadInput(format!("{}: corrupt checkpoint: {e}", path.display())).into())
 }
 
 /// The per-Gauss-point quantities written to `gauss/*.csv`, histories and VTU.
@@ -200,10 +205,112 @@ pub struct RunOptions {
     pub base_dir: PathBuf,
     /// Stop after this many load steps of this invocation (testing kill-and-resume).
     pub max_steps_this_call: Option<usize>,
+    /// Clear `out` first if it holds an earlier fe2dem run.
+    pub overwrite: bool,
+    /// Run past the work limit (never past the memory limit).
+    pub force: bool,
+    /// The case file as the user named it, for messages (`--resume` hints).
+    pub case_source: String,
 }
 
-/// Load the cell named by the case and bring it to σ3 if asked.
-fn template_cell(case: &Case, base: &Path, log: &mut Log) -> anyhow::Result<Rve> {
+impl RunOptions {
+    /// Options for a fresh run of the case at `case_source` into `out`.
+    pub fn new(out: PathBuf, case_source: impl Into<String>) -> Self {
+        Self {
+            out,
+            threads: None,
+            resume: false,
+            base_dir: PathBuf::new(),
+            max_steps_this_call: None,
+            overwrite: false,
+            force: false,
+            case_source: case_source.into(),
+        }
+    }
+}
+
+/// True when `dir` holds an fe2dem run (its `case.toml` and `run.log`).
+fn is_run_folder(dir: &Path) -> bool {
+    dir.join("case.toml").is_file() && dir.join("run.log").is_file()
+}
+
+/// Makes `out` ready for a fresh run: absent or empty is fine; a folder
+/// holding an fe2dem run is cleared with `overwrite`; anything else is
+/// refused (exit 2) naming `--resume`, a new `--out` and `--overwrite`.
+fn prepare_out_dir(out: &Path, opts: &RunOptions) -> anyhow::Result<()> {
+    if out.exists() && !out.is_dir() {
+        return Err(crate::commands::bad(format!(
+            "--out {}: exists and is not a folder",
+            out.display()
+        )));
+    }
+    let mut entries = match std::fs::read_dir(out) {
+        Ok(e) => e,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(anyhow::Error::new(e).context(format!("reading {}", out.display()))),
+    };
+    if entries.next().is_none() {
+        return Ok(());
+    }
+    let run = is_run_folder(out);
+    if opts.overwrite {
+        if !run {
+            return Err(crate::commands::bad(format!(
+                "--overwrite: {} is not an fe2dem run folder (no case.toml and run.log); it is left as it is: choose another --out",
+                out.display()
+            )));
+        }
+        for e in std::fs::read_dir(out)? {
+            let p = e?.path();
+            let r = if p.is_dir() && !p.is_symlink() {
+                std::fs::remove_dir_all(&p)
+            } else {
+                std::fs::remove_file(&p)
+            };
+            r.with_context(|| format!("--overwrite: removing {}", p.display()))?;
+        }
+        return Ok(());
+    }
+    let what = if !run {
+        "holds files that are not an fe2dem run".to_string()
+    } else if out.join("checkpoint.bin").is_file() {
+        "holds an earlier run (with a checkpoint)".to_string()
+    } else {
+        "holds an earlier run".to_string()
+    };
+    Err(crate::commands::bad(format!(
+        "--out {}: the folder {what}; a new run does not mix with it: continue it with `--resume`, write to a new `--out`, or clear it with `--overwrite` (only an fe2dem run folder is cleared)",
+        out.display()
+    )))
+}
+
+/// A case name as a single, safe folder name: letters, digits, `-`, `_`
+/// and inner `.` kept, anything else (`/`, `..`, spaces) made `_`.
+pub fn folder_name(name: &str) -> String {
+    let mut s: String = name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.') {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    while s.starts_with('.') {
+        s.replace_range(..1, "_");
+    }
+    if s.is_empty() {
+        s.push_str("case");
+    }
+    s.truncate(128);
+    s
+}
+
+/// Load the cell named by the case with the case's `[material]` and
+/// `[dem]` (not consolidated yet). An `.xyr` packing is imported with the
+/// case's material, so that its contact forces are those of that material.
+fn load_template(case: &Case, base: &Path) -> anyhow::Result<Rve> {
     let Some(cell) = &case.cell else {
         return Err(BadInput("the case has no [cell] table".into()).into());
     };
@@ -215,7 +322,12 @@ fn template_cell(case: &Case, base: &Path, log: &mut Log) -> anyhow::Result<Rve>
         if !p.exists() {
             return Err(BadInput(format!("[cell] packing: {} does not exist", p.display())).into());
         }
-        load_packing(&p, None)?
+        match crate::commands::packing_format(&p)? {
+            crate::commands::PackingFormat::Xyr if case.material.is_some() || case.dem.is_some() => {
+                crate::commands::import_xyr_with(&p, case.material, case.dem)?
+            }
+            _ => load_packing(&p, None)?,
+        }
     };
     let mut mat = rve.material;
     let mut dem_settings = rve.dem;
@@ -238,7 +350,14 @@ fn template_cell(case: &Case, base: &Path, log: &mut Log) -> anyhow::Result<Rve>
     if cohesion_changed {
         rve.set_cohesion(mat.normal_cohesion, mat.shear_cohesion);
     }
-    if cell.consolidate {
+    rve.check_derived()
+        .map_err(|e| BadInput(format!("[cell] packing {spec} with the case's [material] and [dem]: {e}")))?;
+    Ok(rve)
+}
+
+/// Bring the template cell to σ3 if the case asks.
+fn consolidate(case: &Case, rve: &mut Rve, log: &mut Log) -> anyhow::Result<()> {
+    if case.cell.as_ref().is_some_and(|c| c.consolidate) {
         let s3 = case.loading.confining_pressure;
         let mut st = dem::Stepper::new();
         let settings = dem::control::ServoSettings {
@@ -246,7 +365,7 @@ fn template_cell(case: &Case, base: &Path, log: &mut Log) -> anyhow::Result<Rve>
             ..Default::default()
         };
         let t = Instant::now();
-        let rep = dem::control::isotropic(&mut rve, &mut st, s3, settings)
+        let rep = dem::control::isotropic(rve, &mut st, s3, settings)
             .map_err(|e| anyhow::anyhow!("consolidating the cell to sigma3 = {s3:e} Pa: {e}"))?;
         log.line(&format!(
             "cell consolidated to sigma3 = {s3:e} Pa: {:?} ({:.1} s)",
@@ -255,7 +374,7 @@ fn template_cell(case: &Case, base: &Path, log: &mut Log) -> anyhow::Result<Rve>
         ));
     }
     rve.mark_increment();
-    Ok(rve)
+    Ok(())
 }
 
 /// The run log (`run.log`), also echoed to stderr at `info`.
@@ -317,18 +436,42 @@ pub fn run_case(case: Case, opts: &RunOptions) -> anyhow::Result<RunSummary> {
 }
 
 fn run_in_pool(case: Case, opts: &RunOptions) -> anyhow::Result<RunSummary> {
-    if let Some(e) = case.elastic.clone() {
-        return run_elastic(&case, e, opts);
-    }
     let out = &opts.out;
-    for d in ["", "gauss", "fields", "history", "cells"] {
-        std::fs::create_dir_all(out.join(d))
-            .with_context(|| format!("creating {}", out.join(d).display()))?;
+    if let Some(e) = case.elastic.clone() {
+        prepare_out_dir(out, opts)?;
+        crate::limits::check(&case, None, &opts.case_source, opts.force)?;
+        return run_elastic(&case, e, opts);
     }
     let ck_path = out.join("checkpoint.bin");
     let resuming = opts.resume && ck_path.exists();
     if opts.resume && !resuming {
         return Err(BadInput(format!("--resume: no checkpoint at {}", ck_path.display())).into());
+    }
+    if opts.resume && opts.overwrite {
+        return Err(BadInput("--resume and --overwrite exclude each other".into()).into());
+    }
+    // A fresh run: check the folder, load the cell and check the estimates
+    // before anything is written or run.
+    let template = if resuming {
+        None
+    } else {
+        prepare_out_dir(out, opts)?;
+        let t = load_template(&case, &opts.base_dir)?;
+        crate::limits::check(&case, Some(&t), &opts.case_source, opts.force)?;
+        let mesh = fem::Mesh::rectangle(
+            case.specimen.width,
+            case.specimen.height,
+            case.specimen.nx,
+            case.specimen.ny,
+        )?;
+        case.heterogeneity
+            .strengths(&mesh, [t.material.normal_cohesion, t.material.shear_cohesion])
+            .map_err(|e| BadInput(format!("{}: {e}", opts.case_source)))?;
+        Some(t)
+    };
+    for d in ["", "gauss", "fields", "history", "cells"] {
+        std::fs::create_dir_all(out.join(d))
+            .with_context(|| format!("creating {}", out.join(d).display()))?;
     }
     let mut log = Log::open(&out.join("run.log"), resuming)?;
     let mut timings = std::fs::OpenOptions::new()
@@ -348,39 +491,40 @@ fn run_in_pool(case: Case, opts: &RunOptions) -> anyhow::Result<RunSummary> {
         heterogeneity: case.heterogeneity.clone(),
         hydrostatic_to: case.hydrostatic_to(),
     };
-    let (mut run, mut histories, mut pvd) = if resuming {
-        let ck = load_checkpoint(&ck_path)?;
-        let ck_case: Option<Case> = toml::from_str(&ck.case_toml).ok();
-        if ck_case.as_ref() != Some(&case) {
-            return Err(BadInput(
-                "--resume: the case differs from the one the checkpoint was written with".into(),
-            )
-            .into());
+    let mut last_checkpoint: Option<usize> = None;
+    let (mut run, mut histories, mut pvd) = match template {
+        None => {
+            let ck = load_checkpoint(&ck_path)?;
+            let changed = crate::resume::check_resumable(&ck.case_toml, &case, &opts.case_source)?;
+            log.line(&format!(
+                "resuming after load step {} from {}",
+                ck.fem.step,
+                ck_path.display()
+            ));
+            if !changed.is_empty() {
+                log.line(&format!(
+                    "resumed with changed keys: {} (case.toml rewritten)",
+                    changed.join(", ")
+                ));
+                write_case_toml(out, &case)?;
+            }
+            last_checkpoint = Some(ck.fem.step);
+            let run = BiaxialRun::from_state(config, ck.fem, ck.dem, ck.rows)?;
+            (run, ck.histories, ck.pvd)
         }
-        log.line(&format!(
-            "resuming after load step {} from {}",
-            ck.fem.step,
-            ck_path.display()
-        ));
-        let run = BiaxialRun::from_state(config, ck.fem, ck.dem, ck.rows)?;
-        (run, ck.histories, ck.pvd)
-    } else {
-        let mut header = format!(
-            "# fe2dem {} — the case as run (every default resolved)\n",
-            env!("CARGO_PKG_VERSION")
-        );
-        header.push_str(&case.to_toml());
-        std::fs::write(out.join("case.toml"), header).context("writing case.toml")?;
-        let _ = writeln!(timings, "step,wall_seconds,cell_seconds,cell_share");
-        log.line(&format!(
-            "fe2dem {} run of case `{}` into {}",
-            env!("CARGO_PKG_VERSION"),
-            case.name,
-            out.display()
-        ));
-        let template = template_cell(&case, &opts.base_dir, &mut log)?;
-        let run = BiaxialRun::new(config, &template)?;
-        (run, Vec::new(), Vec::new())
+        Some(mut template) => {
+            write_case_toml(out, &case)?;
+            let _ = writeln!(timings, "step,wall_seconds,cell_seconds,cell_share");
+            log.line(&format!(
+                "fe2dem {} run of case `{}` into {}",
+                env!("CARGO_PKG_VERSION"),
+                case.name,
+                out.display()
+            ));
+            consolidate(&case, &mut template, &mut log)?;
+            let run = BiaxialRun::new(config, &template)?;
+            (run, Vec::new(), Vec::new())
+        }
     };
     let mesh0 = run.solver.mesh().clone();
     let gps = mesh0.reference_gauss_points();
@@ -464,8 +608,10 @@ fn run_in_pool(case: Case, opts: &RunOptions) -> anyhow::Result<RunSummary> {
                 let msg = format!("run failed at load step {}: {e}", run.steps_done() + 1);
                 log.line(&msg);
                 log.line(&format!(
-                    "outputs up to load step {} are kept; resume from the checkpoint after fixing the case",
-                    run.steps_done()
+                    "outputs and the checkpoint up to load step {} are kept. To go on from there, change only keys that may change on resume — [newton] (e.g. max_iterations, max_cuts, tolerances, accept_unconverged), [output] (except history_points) or loading.axial_strain — and run `fe2dem run {} --out {} --resume`; any other change needs a new --out",
+                    run.steps_done(),
+                    opts.case_source,
+                    out.display()
                 ));
                 write_checkpoint(&ck_path, &case, &run, &histories, &pvd)?;
                 bail!(msg);
@@ -491,25 +637,38 @@ fn run_in_pool(case: Case, opts: &RunOptions) -> anyhow::Result<RunSummary> {
             }
         }
         let last = run.finished();
-        if step % case.output.every == 0 || last {
-            let outputs = run.material.outputs();
-            let (vtu_rel, _) = write_fields(out, &run, step, &outputs)?;
-            pvd.push((row.eps1, vtu_rel));
-            vtk::write_pvd(&out.join("fields.pvd"), &pvd).context("writing fields.pvd")?;
-        }
-        if step % case.output.snapshot_every == 0 || last {
-            for &g in &snap_gp {
-                let p = out
-                    .join("cells")
-                    .join(format!("gp_{g}_step_{step:04}.pack"));
-                dem::packing::save_pack(run.material.cell(g), &p)?;
+        let checkpoint_now = step % case.output.checkpoint_every == 0 || last;
+        let written = (|| -> anyhow::Result<()> {
+            if step % case.output.every == 0 || last {
+                let outputs = run.material.outputs();
+                let (vtu_rel, _) = write_fields(out, &run, step, &outputs)?;
+                pvd.push((row.eps1, vtu_rel));
+                vtk::write_pvd(&out.join("fields.pvd"), &pvd).context("writing fields.pvd")?;
             }
+            if step % case.output.snapshot_every == 0 || last {
+                for &g in &snap_gp {
+                    let p = out
+                        .join("cells")
+                        .join(format!("gp_{g}_step_{step:04}.pack"));
+                    dem::packing::save_pack(run.material.cell(g), &p)?;
+                }
+            }
+            std::fs::write(out.join("global.csv"), global_csv(&run.rows))
+                .context("writing global.csv")?;
+            write_histories(out, &hist_gp, &histories)?;
+            if checkpoint_now {
+                write_checkpoint(&ck_path, &case, &run, &histories, &pvd)?;
+            }
+            Ok(())
+        })();
+        if let Err(e) = written {
+            bar.abandon();
+            let msg = output_failure(&e, step, last_checkpoint, opts);
+            log.line(&msg);
+            bail!(msg);
         }
-        std::fs::write(out.join("global.csv"), global_csv(&run.rows))
-            .context("writing global.csv")?;
-        write_histories(out, &hist_gp, &histories)?;
-        if step % case.output.checkpoint_every == 0 || last {
-            write_checkpoint(&ck_path, &case, &run, &histories, &pvd)?;
+        if checkpoint_now {
+            last_checkpoint = Some(step);
         }
         // The whole step, outputs and checkpoint included, and the part of it
         // spent in the cells (restore + DEM stepping + homogenisation).
@@ -553,6 +712,44 @@ fn run_in_pool(case: Case, opts: &RunOptions) -> anyhow::Result<RunSummary> {
         total
     ));
     Ok(summary)
+}
+
+/// The message of a failed output write: which file, what is kept (the
+/// last complete checkpoint and its step) and how to go on.
+fn output_failure(
+    e: &anyhow::Error,
+    step: usize,
+    last_checkpoint: Option<usize>,
+    opts: &RunOptions,
+) -> String {
+    let io = e.chain().find_map(|c| {
+        c.downcast_ref::<std::io::Error>().or_else(|| match c.downcast_ref::<dem::error::InputError>() {
+            Some(dem::error::InputError::Io { err, .. }) => Some(err),
+            _ => None,
+        })
+    });
+    let full = io.is_some_and(|e| e.kind() == std::io::ErrorKind::StorageFull);
+    let kept = match last_checkpoint {
+        Some(s) => format!(
+            "kept: {} after load step {s} (the last complete checkpoint) and the outputs up to it",
+            opts.out.join("checkpoint.bin").display()
+        ),
+        None => "no checkpoint was complete yet; the run must start again".to_string(),
+    };
+    let how = if last_checkpoint.is_some() {
+        format!(
+            "; {}continue with `fe2dem run {} --out {} --resume`",
+            if full { "after freeing space, " } else { "after fixing the cause, " },
+            opts.case_source,
+            opts.out.display()
+        )
+    } else {
+        String::new()
+    };
+    format!(
+        "load step {step}: writing the outputs failed{}: {e:#}; {kept}{how}",
+        if full { " (the disk is full)" } else { "" }
+    )
 }
 
 fn write_checkpoint(
@@ -668,17 +865,43 @@ fn write_fields(
     Ok((rel, vtu))
 }
 
-/// `fe2dem run CASE [--out DIR] [--threads N] [--resume]`.
-pub fn run_command(
-    case_path: &Path,
-    out: Option<PathBuf>,
-    threads: Option<usize>,
-    resume: bool,
-    stop_after: Option<usize>,
-    report: bool,
-) -> anyhow::Result<()> {
+/// Writes `case.toml`: the case as run, every default resolved.
+fn write_case_toml(out: &Path, case: &Case) -> anyhow::Result<()> {
+    let mut header = format!(
+        "# fe2dem {} — the case as run (every default resolved)\n",
+        env!("CARGO_PKG_VERSION")
+    );
+    header.push_str(&case.to_toml());
+    std::fs::write(out.join("case.toml"), header).context("writing case.toml")
+}
+
+/// What `fe2dem run` was asked.
+pub struct RunArgs {
+    /// The case file.
+    pub case: PathBuf,
+    /// `--out` (default `runs/<name>`, the name made a safe folder name).
+    pub out: Option<PathBuf>,
+    /// `--threads`.
+    pub threads: Option<usize>,
+    /// `--resume`.
+    pub resume: bool,
+    /// `--stop-after`.
+    pub stop_after: Option<usize>,
+    /// Write the report at the end.
+    pub report: bool,
+    /// `--overwrite`.
+    pub overwrite: bool,
+    /// `--force`.
+    pub force: bool,
+}
+
+/// `fe2dem run CASE [--out DIR] [--threads N] [--resume] [--overwrite] [--force]`.
+pub fn run_command(a: RunArgs) -> anyhow::Result<()> {
+    let case_path = a.case.as_path();
     let case = Case::load(case_path)?;
-    let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&case.name));
+    let out = a
+        .out
+        .unwrap_or_else(|| PathBuf::from("runs").join(folder_name(&case.name)));
     let base_dir = case_path
         .parent()
         .map(Path::to_path_buf)
@@ -688,13 +911,16 @@ pub fn run_command(
         case,
         &RunOptions {
             out,
-            threads,
-            resume,
+            threads: a.threads,
+            resume: a.resume,
             base_dir,
-            max_steps_this_call: stop_after,
+            max_steps_this_call: a.stop_after,
+            overwrite: a.overwrite,
+            force: a.force,
+            case_source: case_path.display().to_string(),
         },
     )?;
-    if report && stop_after.is_none() {
+    if a.report && a.stop_after.is_none() {
         write_report(&out_dir)?;
     }
     Ok(())
@@ -710,16 +936,13 @@ fn write_report(out: &Path) -> anyhow::Result<()> {
 /// `fe2dem demo [--out DIR]`: the built-in default case.
 pub fn demo(out: &Path, report: bool) -> anyhow::Result<()> {
     let case = Case::parse(DEMO_CASE, "built-in demo case", "demo")?;
-    run_case(
-        case,
-        &RunOptions {
-            out: out.to_path_buf(),
-            threads: None,
-            resume: false,
-            base_dir: PathBuf::new(),
-            max_steps_this_call: None,
-        },
-    )?;
+    // The demo clears its own earlier run (only an fe2dem run folder).
+    let mut opts = RunOptions::new(out.to_path_buf(), "the built-in demo case");
+    opts.overwrite = is_run_folder(out);
+    if opts.overwrite {
+        eprintln!("clearing the earlier demo run in {}", out.display());
+    }
+    run_case(case, &opts)?;
     if report {
         write_report(out)?;
     }

@@ -163,10 +163,11 @@ pub enum NewtonError {
     },
     /// Step cutting gave up.
     #[error(
-        "load step {step} failed after {cuts} cuts (sub-step fraction {fraction:e} at load fraction {at:.6}): {last}"
+        "load step {} failed after {cuts} cuts (sub-step fraction {fraction:e} at load fraction {at:.6}): {last}",
+        step + 1
     )]
     StepFailed {
-        /// Step number (0-based, as in the state's step counter).
+        /// Step number (0-based, as in the state's step counter; shown 1-based).
         step: usize,
         /// Cuts taken in this step.
         cuts: usize,

@@ -318,7 +318,7 @@ impl std::fmt::Display for StepReport {
         writeln!(
             f,
             "load step {}: {} iterations, {} cuts; eps1 = {:.6e}, sigma1 = {:.6e}, sigma3 = {:.6e}, eps3 = {:.6e}, eps_v = {:.6e}",
-            self.step, self.iterations, self.cuts, r.eps1, r.sigma1, r.sigma3, r.eps3, r.eps_v
+            self.step + 1, self.iterations, self.cuts, r.eps1, r.sigma1, r.sigma3, r.eps3, r.eps_v
         )?;
         let table =
             |f: &mut std::fmt::Formatter<'_>, rows: &[IterationRecord]| -> std::fmt::Result {
@@ -859,7 +859,8 @@ impl Solver {
                         && matches!(reason, StepFailure::NotConverged { .. })
                     {
                         tracing::warn!(
-                            "load step {step}: sub-step [{s:.6}, {to:.6}] ACCEPTED WITHOUT CONVERGENCE ({reason})"
+                            "load step {}: sub-step [{s:.6}, {to:.6}] ACCEPTED WITHOUT CONVERGENCE ({reason})",
+                            step + 1
                         );
                         report.unconverged += 1;
                         self.commit(mat);
@@ -872,7 +873,8 @@ impl Solver {
                         continue;
                     }
                     tracing::warn!(
-                        "load step {step}: sub-step [{s:.6}, {to:.6}] abandoned: {reason}"
+                        "load step {}: sub-step [{s:.6}, {to:.6}] abandoned: {reason}",
+                        step + 1
                     );
                     report.cuts += 1;
                     report.failures.push(FailedAttempt {

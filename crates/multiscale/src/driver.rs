@@ -223,6 +223,51 @@ impl BiaxialRun {
         self.solver.state.step
     }
 
+    /// The error of a zero diagonal at `node`: the cells of the Gauss points
+    /// around it, and the likely cause.
+    fn singular(&self, node: usize, component: usize, value: f64) -> MultiscaleError {
+        let mesh = self.solver.mesh();
+        let ge = mesh.gauss_per_element();
+        let gauss_points: Vec<usize> = mesh
+            .elements()
+            .iter()
+            .enumerate()
+            .filter(|(_, nodes)| nodes.contains(&node))
+            .flat_map(|(e, _)| (0..ge).map(move |l| e * ge + l))
+            .collect();
+        let mut notes = Vec::new();
+        for &g in &gauss_points {
+            let cell = self.material.cell(g);
+            let loaded = (0..cell.pairs.len())
+                .filter(|&p| cell.pairs.state[p] != dem::PairState::Open)
+                .count();
+            let s = dem::homogenize::stress(cell);
+            if loaded == 0 || s.iter().any(|v| !v.is_finite()) {
+                notes.push(format!(
+                    "cell {g} has {loaded} contacts left, stress xx {:.3e} yy {:.3e} Pa",
+                    s[(0, 0)],
+                    s[(1, 1)]
+                ));
+            }
+        }
+        let cause = if notes.is_empty() {
+            "their cells still carry load; the element may have inverted (a strain step too large)"
+                .to_string()
+        } else {
+            format!(
+                "{}; the cells came apart: likely a [material] or [dem] in the case that does not match the packing's stored state (e.g. a different contact modulus), or a strain step too large for the cell",
+                notes.join("; ")
+            )
+        };
+        MultiscaleError::SingularTangent {
+            node,
+            component,
+            value,
+            gauss_points,
+            cause,
+        }
+    }
+
     /// Whether all `config.steps` are done.
     pub fn finished(&self) -> bool {
         self.steps_done() >= self.config.steps
@@ -238,10 +283,15 @@ impl BiaxialRun {
         } else {
             &self.ramp[step.min(self.ramp.len() - 1)]
         };
-        let report = self
-            .solver
-            .step(load, &mut self.material)
-            .map_err(newton_err(step))?;
+        let report = match self.solver.step(load, &mut self.material) {
+            Ok(r) => r,
+            Err(fem::NewtonError::SingularDof {
+                node,
+                component,
+                value,
+            }) => return Err(self.singular(node, component, value)),
+            Err(e) => return Err(newton_err(step)(e)),
+        };
         let after = self.material.counters();
         let r = report.response;
         let debond = self.material.debond_totals();

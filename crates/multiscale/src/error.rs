@@ -15,7 +15,8 @@ pub enum MultiscaleError {
     },
     /// A heterogeneous field produced a non-positive bond strength.
     #[error(
-        "bond strength {value:.4e} Pa at Gauss point {gauss_point} is not positive (C = C_mean (1 + c_v z) with z = {z:.3}); lower c_v"
+        "key `heterogeneity.cv`: bond strength {value:.4e} Pa at Gauss point {gauss_point} is not positive (C = C_mean (1 + c_v z) with z = {z:.3}); lower c_v below {limit:.4}",
+        limit = 1.0 / (-z).max(f64::MIN_POSITIVE)
     )]
     NonPositiveStrength {
         /// Gauss point.
@@ -33,16 +34,43 @@ pub enum MultiscaleError {
         /// Gauss points of the mesh.
         gauss_points: usize,
     },
+    /// The global tangent has a zero or non-finite diagonal entry: the cells
+    /// around that node give no stiffness.
+    #[error(
+        "singular tangent: node {node}, component {component} has diagonal stiffness {value:e}; Gauss points {gauss_points:?} around it: {cause}"
+    )]
+    SingularTangent {
+        /// Node.
+        node: usize,
+        /// 0 = x, 1 = y.
+        component: usize,
+        /// The diagonal entry.
+        value: f64,
+        /// The Gauss points of the elements at the node.
+        gauss_points: Vec<usize>,
+        /// What their cells look like, and the likely cause.
+        cause: String,
+    },
     /// The mesh could not be built.
     #[error(transparent)]
     Mesh(#[from] MeshError),
     /// The FEM solver failed (setting up, or a load step that could not be
     /// converged even after cutting).
-    #[error("load step {step}: {source}")]
+    #[error("{source}")]
     Newton {
         /// Load step (0-based) that failed; 0 at set-up.
         step: usize,
         /// The solver's error.
         source: NewtonError,
     },
+}
+
+impl MultiscaleError {
+    /// True when the error is the input's fault (exit status 2).
+    pub fn is_bad_input(&self) -> bool {
+        matches!(
+            self,
+            MultiscaleError::InvalidParameter { .. } | MultiscaleError::NonPositiveStrength { .. }
+        )
+    }
 }

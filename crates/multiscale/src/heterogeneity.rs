@@ -39,6 +39,9 @@ pub const WEAK_POINT_STRENGTH: f64 = 4.5e9;
 /// Default number of Fourier modes of the correlated field.
 pub const DEFAULT_MODES: usize = 256;
 
+/// Most Fourier modes of the correlated field.
+pub const MAX_MODES: usize = 100_000;
+
 /// How the bond strengths vary over the specimen (the case file's
 /// `[heterogeneity]` table, `kind = "homogeneous" | "gaussian" |
 /// "weak_points" | "correlated"`).
@@ -274,7 +277,7 @@ pub struct CorrelatedField {
     pub seed: u64,
     /// `correlation_length` — ℓ (m), ρ(r) = exp(−r²/(2ℓ²)). > 0.
     pub correlation_length: f64,
-    /// `modes` — number M of Fourier modes. Default 256.
+    /// `modes` — number M of Fourier modes, 1 to 100 000. Default 256.
     #[serde(default = "default_modes")]
     pub modes: usize,
 }
@@ -330,10 +333,10 @@ impl CorrelatedField {
                 reason: format!("{} must be a positive length (m)", self.correlation_length),
             });
         }
-        if self.modes == 0 {
+        if self.modes == 0 || self.modes > MAX_MODES {
             return Err(MultiscaleError::InvalidParameter {
                 what: "heterogeneity.modes",
-                reason: "must be at least 1".into(),
+                reason: format!("must be in 1..={MAX_MODES}, found {}", self.modes),
             });
         }
         Ok(())

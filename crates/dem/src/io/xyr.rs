@@ -21,7 +21,9 @@
 //! duplicate pair ((i, j, k) and (j, i, −k) are the same pair, across `bond`
 //! and `contact` lines); and the cell's perpendicular height along each axis,
 //! det H / |other column|, must exceed 4 r_max (a disk may not touch its own
-//! periodic image).
+//! periodic image); no two disks closer (centre to centre, periodic images
+//! included) than the larger radius (a duplicated line, or one disk's centre
+//! inside another); a leading byte-order mark is dropped.
 //!
 //! [`write_xyr`] writes numbers in Rust's shortest round-trip form, so
 //! writing and parsing again gives back the same bits.
@@ -154,6 +156,7 @@ fn canonical(p: &PairLine) -> (usize, usize, [i64; 2]) {
 
 /// Parses a v1 packing text. `source` names it in error messages.
 pub fn parse_xyr(text: &str, source: &str) -> Result<XyrPacking, InputError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l));
     let first = lines.next().map(|(_, l)| l);
     match first {
@@ -183,6 +186,7 @@ pub fn parse_xyr(text: &str, source: &str) -> Result<XyrPacking, InputError> {
     let mut in_header = true;
     let mut bond_lines: Vec<usize> = Vec::new();
     let mut contact_lines: Vec<usize> = Vec::new();
+    let mut disk_lines: Vec<usize> = Vec::new();
     let mut last_line = 1;
 
     for (n, raw) in lines {
@@ -288,6 +292,7 @@ pub fn parse_xyr(text: &str, source: &str) -> Result<XyrPacking, InputError> {
                     )));
                 }
                 p.disks.push([x, y, r]);
+                disk_lines.push(n);
             }
         }
     }
@@ -331,6 +336,26 @@ pub fn parse_xyr(text: &str, source: &str) -> Result<XyrPacking, InputError> {
                 ),
             ));
         }
+    }
+
+    // No disk may sit on another (a duplicated line) or deep inside it.
+    if let Some((a, b, d)) = deep_overlap(&p) {
+        let (da, db) = (p.disks[a], p.disks[b]);
+        return Err(line_err(
+            source,
+            disk_lines[b],
+            format!(
+                "disk {b} (x {}, y {}, r {}) {} disk {a} on line {} (x {}, y {}, r {}): centre distance {d:e} m is below the larger radius; coincident or deeply overlapping disks are not a packing",
+                db[0],
+                db[1],
+                db[2],
+                if d == 0.0 { "coincides with" } else { "lies deep inside" },
+                disk_lines[a],
+                da[0],
+                da[1],
+                da[2]
+            ),
+        ));
     }
 
     // Pairs: indices in range, no self-pair at k = 0, no duplicates.
@@ -385,14 +410,77 @@ pub fn parse_xyr(text: &str, source: &str) -> Result<XyrPacking, InputError> {
     Ok(p)
 }
 
+/// The first pair of disks (a < b) whose centres are closer than the larger
+/// radius (periodic images included), with the distance: the centre of one
+/// lies inside the other. Bins in reduced coordinates, each at least
+/// 2 r_max across, so that such a pair is in the same or adjacent bins. The
+/// cell must already be checked (det H > 0, heights above 4 r_max).
+fn deep_overlap(p: &XyrPacking) -> Option<(usize, usize, f64)> {
+    let [hxx, hxy, hyx, hyy] = p.cell;
+    let det = hxx * hyy - hxy * hyx;
+    let inv = [hyy / det, -hxy / det, -hyx / det, hxx / det];
+    let r_max = p.disks.iter().map(|d| d[2]).fold(0.0_f64, f64::max);
+    let heights = [det / hxy.hypot(hyy), det / hxx.hypot(hyx)];
+    let nb = heights.map(|h| ((h / (2.0 * r_max)).floor() as usize).clamp(1, 1024));
+    let reduced = |d: &[f64; 3]| {
+        let s = [
+            inv[0] * d[0] + inv[1] * d[1],
+            inv[2] * d[0] + inv[3] * d[1],
+        ];
+        s.map(|v| v - v.floor())
+    };
+    let bin_of = |s: [f64; 2]| {
+        [0, 1].map(|a| ((s[a] * nb[a] as f64) as usize).min(nb[a] - 1))
+    };
+    let mut bins: HashMap<[usize; 2], Vec<usize>> = HashMap::new();
+    for (i, d) in p.disks.iter().enumerate() {
+        bins.entry(bin_of(reduced(d))).or_default().push(i);
+    }
+    let mut found: Option<(usize, usize, f64)> = None;
+    for (b, d) in p.disks.iter().enumerate() {
+        let sb = reduced(d);
+        let home = bin_of(sb);
+        let mut near: Vec<[usize; 2]> = Vec::with_capacity(9);
+        for dx in [nb[0] - 1, 0, 1] {
+            for dy in [nb[1] - 1, 0, 1] {
+                let c = [(home[0] + dx) % nb[0], (home[1] + dy) % nb[1]];
+                if !near.contains(&c) {
+                    near.push(c);
+                }
+            }
+        }
+        for c in near {
+            for &a in bins.get(&c).map(Vec::as_slice).unwrap_or(&[]) {
+                if a >= b {
+                    continue;
+                }
+                let e = p.disks[a];
+                let sa = reduced(&e);
+                let limit = d[2].max(e[2]);
+                for kx in -1..=1 {
+                    for ky in -1..=1 {
+                        let u = sa[0] - sb[0] + f64::from(kx);
+                        let v = sa[1] - sb[1] + f64::from(ky);
+                        let (lx, ly) = (hxx * u + hxy * v, hyx * u + hyy * v);
+                        let dist = lx.hypot(ly);
+                        if dist < limit && found.is_none_or(|f| (b, a) < (f.1, f.0)) {
+                            found = Some((a, b, dist));
+                        }
+                    }
+                }
+            }
+        }
+        if found.is_some_and(|f| f.1 == b) {
+            break;
+        }
+    }
+    found
+}
+
 /// Reads and parses a v1 packing text file.
 pub fn read_xyr(path: &Path) -> Result<XyrPacking, InputError> {
-    let name = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|err| InputError::Io {
-        source_name: name.clone(),
-        err,
-    })?;
-    parse_xyr(&text, &name)
+    let text = crate::error::read_text(path)?;
+    parse_xyr(&text, &path.display().to_string())
 }
 
 /// Formats an f64 in Rust's shortest round-trip form: plain decimals for

@@ -147,6 +147,10 @@ fn bench_run(
 ) -> anyhow::Result<()> {
     use crate::case::Case;
     use crate::run::{DEMO_CASE, RunOptions, run_case};
+    let source = case
+        .as_ref()
+        .map(|p| p.display().to_string())
+        .unwrap_or_else(|| "the built-in demo case".into());
     let (case, base_dir) = match &case {
         Some(p) => (
             Case::load(p)?,
@@ -177,11 +181,10 @@ fn bench_run(
     let s = run_case(
         case,
         &RunOptions {
-            out: out.clone(),
             threads,
-            resume: false,
             base_dir,
             max_steps_this_call: Some(steps),
+            ..RunOptions::new(out.clone(), source)
         },
     )?;
     println!("step  newton  cell-evals  dem-steps");

@@ -18,6 +18,27 @@ pub fn run(cmd: RveCommand) -> anyhow::Result<()> {
             print_summary(&homogenize::summary(&rve));
             Ok(())
         }
+        RveCommand::Upgrade { files } => {
+            for f in files {
+                if super::packing_format(&f)? != super::PackingFormat::Pack {
+                    return Err(super::bad(format!("{}: not a .pack file", f.display())));
+                }
+                let bytes = std::fs::read(&f).map_err(|err| dem::error::InputError::Io {
+                    source_name: f.display().to_string(),
+                    err,
+                })?;
+                let (rve, checked) =
+                    dem::packing::decode_pack_checked(&bytes, &f.display().to_string())?;
+                dem::packing::save_pack(&rve, &f)?;
+                println!(
+                    "{}: {} as .pack version {}",
+                    f.display(),
+                    if checked { "rewritten" } else { "upgraded" },
+                    dem::packing::PACK_VERSION
+                );
+            }
+            Ok(())
+        }
         RveCommand::Export { file, out } => {
             let rve = load_packing(&file, None)?;
             let xyr = dem::packing::rve_to_xyr(
