@@ -9,6 +9,10 @@ use crate::particles::Particles;
 use nalgebra::{Matrix2, Vector2};
 use serde::{Deserialize, Serialize};
 
+
+/// Most neighbour bins along one axis of the cell.
+pub const MAX_BINS_PER_AXIS: usize = 2048;
+
 /// Verlet-list bookkeeping: where the disks and the cell were at the last build.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Verlet {
@@ -146,9 +150,11 @@ impl Verlet {
         let rmax = parts.radius.iter().cloned().fold(0.0, f64::max);
         let cut = 2.0 * rmax + self.skin;
         let heights = cell.perpendicular_heights();
+        // At most MAX_BINS_PER_AXIS per axis (wider bins than the cut-off
+        // stay correct), so that a cell grown huge cannot exhaust memory.
         let nb = [
-            ((heights[0] / cut).floor() as usize).max(1),
-            ((heights[1] / cut).floor() as usize).max(1),
+            ((heights[0] / cut).floor() as usize).clamp(1, MAX_BINS_PER_AXIS),
+            ((heights[1] / cut).floor() as usize).clamp(1, MAX_BINS_PER_AXIS),
         ];
         let nbins = nb[0] * nb[1];
         let bin_of = |si: [f64; 2]| -> (usize, usize) {

@@ -48,6 +48,9 @@ pub struct Rve {
     pub bonds_made: u64,
 }
 
+/// Most neighbour bins a cell may have (1e7: 80 MB of bin bookkeeping).
+pub const MAX_BINS: f64 = 1e7;
+
 /// Default Verlet skin as a fraction of the smallest radius.
 pub const SKIN_FRACTION: f64 = 0.25;
 
@@ -283,6 +286,35 @@ impl Rve {
         let area = self.cell.area();
         if area.is_nan() || area <= 0.0 || self.cell.h.iter().any(|v| !v.is_finite()) {
             return Err("the cell matrix is degenerate or non-finite".into());
+        }
+        if self.cell.vel_grad.iter().any(|v| !v.is_finite())
+            || self.cell.vel_grad.abs().max() * self.dt > 1e-2
+        {
+            return Err(
+                "the cell's velocity gradient is not finite, or strains it by more than 1 % per DEM step"
+                    .into(),
+            );
+        }
+        // The neighbour search needs the cell taller than 4 r_max along
+        // each axis (no disk meets its own image) and at most MAX_BINS bins
+        // of the cut-off 2 r_max + skin.
+        let r_max = p.radius.iter().cloned().fold(0.0, f64::max);
+        let heights = self.cell.perpendicular_heights();
+        if n > 0 && !heights.iter().all(|h| h.is_finite() && *h > 4.0 * r_max) {
+            return Err(format!(
+                "the cell (heights {:e}, {:e} m) is too small for its largest disk (r {r_max:e} m): a disk would touch its own image",
+                heights[0], heights[1]
+            ));
+        }
+        let cut = 2.0 * r_max + self.verlet.skin;
+        let bins = (heights[0] / cut).floor() * (heights[1] / cut).floor();
+        if n > 0 && !(bins <= MAX_BINS) {
+            return Err(format!(
+                "the cell is {bins:e} neighbour bins of its largest disk, above {MAX_BINS:e}: a cell this large for its disks is not supported"
+            ));
+        }
+        if q.k.iter().flatten().any(|k| k.unsigned_abs() > 1 << 20) {
+            return Err("a pair has an image shift beyond 2^20 cells".into());
         }
         if self.dt.is_nan() || self.dt <= 0.0 || !self.dt.is_finite() {
             return Err(format!("the time step {} is not positive", self.dt));

@@ -327,6 +327,10 @@ proptest! {
         let text = write_xyr(&p);
         match parse_xyr(&text, "rt") {
             Ok(q) => assert_bits_eq(&p, &q),
+            Err(e) if e.to_string().contains("coincides with") || e.to_string().contains("deep inside") => {
+                // Coincident disks (both at 0, say, or a cell vector apart)
+                // are not a packing; the named tests check that rule.
+            }
             Err(e) => {
                 let msg = e.to_string();
                 prop_assert!(msg.contains("duplicate") || msg.contains("itself"), "{}", msg);

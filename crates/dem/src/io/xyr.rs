@@ -345,7 +345,7 @@ pub fn parse_xyr(text: &str, source: &str) -> Result<XyrPacking, InputError> {
             source,
             disk_lines[b],
             format!(
-                "disk {b} (x {}, y {}, r {}) {} disk {a} on line {} (x {}, y {}, r {}): centre distance {d:e} m is below the larger radius; coincident or deeply overlapping disks are not a packing",
+                "disk {b} (x {:?}, y {:?}, r {:?}) {} disk {a} on line {} (x {:?}, y {:?}, r {:?}): centre distance {d:e} m is below the larger radius; coincident or deeply overlapping disks are not a packing",
                 db[0],
                 db[1],
                 db[2],
