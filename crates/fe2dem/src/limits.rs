@@ -135,3 +135,102 @@ pub fn check(case: &Case, cell: Option<&Rve>, source: &str, force: bool) -> anyh
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod fuzz {
+    //! The case-file reader under mutated input: no panic, no hang (every
+    //! case parses and is estimated in microseconds), and an error is always
+    //! exit status 2.
+
+    use super::*;
+    use proptest::prelude::*;
+
+    const CASE: &str = r#"name = "fuzz"
+[specimen]
+width = 0.05
+height = 0.05
+nx = 4
+ny = 4
+[loading]
+kind = "biaxial"
+confining_pressure = 10e6
+strain_per_step = 1e-3
+axial_strain = 0.03
+steps = 4
+final_pressure = 2e7
+[cell]
+packing = "builtin:yade-rve-A"
+consolidate = false
+[heterogeneity]
+kind = "correlated"
+cv = 0.05
+seed = 7
+correlation_length = 0.01
+modes = 16
+[newton]
+criterion = "either"
+tolerance = 1e-2
+force_tolerance = 1e-2
+max_iterations = 6
+max_cuts = 0
+accept_unconverged = true
+[dem]
+steps_per_strain = 1e5
+damping = 0.1
+[output]
+every = 5
+history_points = [[0.025, 0.025]]
+snapshot_points = [[0.025, 0.025]]
+"#;
+
+    fn value() -> impl Strategy<Value = String> {
+        prop_oneof![
+            Just("9000000000000000000".to_string()),
+            Just("4294967296".to_string()),
+            Just("-1".to_string()),
+            Just("0".to_string()),
+            Just("1e308".to_string()),
+            Just("-1e308".to_string()),
+            Just("1e-300".to_string()),
+            Just("nan".to_string()),
+            Just("inf".to_string()),
+            Just("\"hydrostatic\"".to_string()),
+            Just("\"../../x\"".to_string()),
+            Just("[[9e18, 0.0]]".to_string()),
+            Just("true".to_string()),
+            "[-+.0-9e]{1,10}",
+            "\\PC{0,12}",
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 256, failure_persistence: None, ..ProptestConfig::default() })]
+
+        /// Replace the value of one or two keys, or garble one line.
+        #[test]
+        fn fuzz_case_toml(edits in prop::collection::vec((0usize..64, value(), any::<bool>()), 1..3)) {
+            let mut lines: Vec<String> = CASE.lines().map(str::to_string).collect();
+            for (at, v, garble) in edits {
+                let k = at % lines.len();
+                if garble {
+                    lines[k] = v;
+                } else if let Some((key, _)) = lines[k].split_once(" = ") {
+                    lines[k] = format!("{key} = {v}");
+                }
+            }
+            let text = lines.join("\n");
+            let t = std::time::Instant::now();
+            match Case::parse(&text, "fuzz.toml", "fuzz") {
+                Ok(case) => {
+                    prop_assert!(case.steps() <= MAX_LOAD_STEPS);
+                    let e = estimate(&case, None);
+                    prop_assert!(e.memory_bytes >= 0.0);
+                    let _ = case.to_toml();
+                    let _ = crate::run::folder_name(&case.name);
+                }
+                Err(e) => prop_assert_eq!(crate::commands::exit_code(&e), 2, "{:#}", e),
+            }
+            prop_assert!(t.elapsed().as_secs_f64() < 1.0);
+        }
+    }
+}
