@@ -9,7 +9,6 @@ use crate::particles::Particles;
 use nalgebra::{Matrix2, Vector2};
 use serde::{Deserialize, Serialize};
 
-
 /// Most neighbour bins along one axis of the cell.
 pub const MAX_BINS_PER_AXIS: usize = 2048;
 

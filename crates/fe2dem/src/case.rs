@@ -585,7 +585,13 @@ impl Case {
             }
         }
         self.check_inside(text, source, "output", "history_points", &o.history_points)?;
-        self.check_inside(text, source, "output", "snapshot_points", &o.snapshot_points)?;
+        self.check_inside(
+            text,
+            source,
+            "output",
+            "snapshot_points",
+            &o.snapshot_points,
+        )?;
         Ok(())
     }
 

@@ -100,7 +100,10 @@ packing = "x.pack"
             + "[newton]\nmax_cuts = 8\naccept_unconverged = true\n[output]\nevery = 5\n";
         let b = parse(&text);
         let changed = check_resumable(&a.to_toml(), &b, "c.toml").unwrap();
-        assert!(changed.contains(&"newton.max_cuts".to_string()), "{changed:?}");
+        assert!(
+            changed.contains(&"newton.max_cuts".to_string()),
+            "{changed:?}"
+        );
         assert!(changed.contains(&"loading.axial_strain".to_string()));
         assert!(changed.contains(&"output.every".to_string()));
     }

@@ -323,7 +323,9 @@ fn load_template(case: &Case, base: &Path) -> anyhow::Result<Rve> {
             return Err(BadInput(format!("[cell] packing: {} does not exist", p.display())).into());
         }
         match crate::commands::packing_format(&p)? {
-            crate::commands::PackingFormat::Xyr if case.material.is_some() || case.dem.is_some() => {
+            crate::commands::PackingFormat::Xyr
+                if case.material.is_some() || case.dem.is_some() =>
+            {
                 crate::commands::import_xyr_with(&p, case.material, case.dem)?
             }
             _ => load_packing(&p, None)?,
@@ -350,8 +352,11 @@ fn load_template(case: &Case, base: &Path) -> anyhow::Result<Rve> {
     if cohesion_changed {
         rve.set_cohesion(mat.normal_cohesion, mat.shear_cohesion);
     }
-    rve.check_derived()
-        .map_err(|e| BadInput(format!("[cell] packing {spec} with the case's [material] and [dem]: {e}")))?;
+    rve.check_derived().map_err(|e| {
+        BadInput(format!(
+            "[cell] packing {spec} with the case's [material] and [dem]: {e}"
+        ))
+    })?;
     Ok(rve)
 }
 
@@ -465,7 +470,10 @@ fn run_in_pool(case: Case, opts: &RunOptions) -> anyhow::Result<RunSummary> {
             case.specimen.ny,
         )?;
         case.heterogeneity
-            .strengths(&mesh, [t.material.normal_cohesion, t.material.shear_cohesion])
+            .strengths(
+                &mesh,
+                [t.material.normal_cohesion, t.material.shear_cohesion],
+            )
             .map_err(|e| BadInput(format!("{}: {e}", opts.case_source)))?;
         Some(t)
     };
@@ -689,7 +697,7 @@ fn run_in_pool(case: Case, opts: &RunOptions) -> anyhow::Result<RunSummary> {
         );
         if row.unconverged > 0 {
             log.line(&format!(
-                "WARNING load step {step}: {} sub-step(s) accepted WITHOUT convergence (newton.accept_unconverged)",
+                "WARNING load step {step}: {} sub-step(s) accepted WITHOUT convergence (newton.accept_unconverged; README, Quick start, explains why)",
                 row.unconverged
             ));
         }
@@ -723,9 +731,11 @@ fn output_failure(
     opts: &RunOptions,
 ) -> String {
     let io = e.chain().find_map(|c| {
-        c.downcast_ref::<std::io::Error>().or_else(|| match c.downcast_ref::<dem::error::InputError>() {
-            Some(dem::error::InputError::Io { err, .. }) => Some(err),
-            _ => None,
+        c.downcast_ref::<std::io::Error>().or_else(|| {
+            match c.downcast_ref::<dem::error::InputError>() {
+                Some(dem::error::InputError::Io { err, .. }) => Some(err),
+                _ => None,
+            }
         })
     });
     let full = io.is_some_and(|e| e.kind() == std::io::ErrorKind::StorageFull);
@@ -739,7 +749,11 @@ fn output_failure(
     let how = if last_checkpoint.is_some() {
         format!(
             "; {}continue with `fe2dem run {} --out {} --resume`",
-            if full { "after freeing space, " } else { "after fixing the cause, " },
+            if full {
+                "after freeing space, "
+            } else {
+                "after fixing the cause, "
+            },
             opts.case_source,
             opts.out.display()
         )

@@ -243,7 +243,10 @@ fn zero_size_substeps_cannot_be_asked_for() {
 fn max_cuts_4294967296_is_refused() {
     refused_edit(
         "cuts32",
-        &[("force_tolerance = 1e-3", "force_tolerance = 1e-3\nmax_cuts = 4294967296")],
+        &[(
+            "force_tolerance = 1e-3",
+            "force_tolerance = 1e-3\nmax_cuts = 4294967296",
+        )],
         "",
         &["newton.max_cuts"],
     );
@@ -265,7 +268,11 @@ fn work_limit_needs_force() {
         "[dem]\ndamping = 0.2\nsteps_per_strain = 1e12\n",
     );
     let (o, t) = fe2dem_run(&case, &d.join("o"), &[]);
-    assert_refused(&o, t, &["particle-steps", "--force", "dem.steps_per_strain"]);
+    assert_refused(
+        &o,
+        t,
+        &["particle-steps", "--force", "dem.steps_per_strain"],
+    );
     let (o, _) = fe2dem_run(
         &case,
         &d.join("o"),
@@ -322,13 +329,19 @@ fn contact_modulus_1e308_is_refused() {
 fn points_outside_the_specimen_are_refused() {
     refused_edit(
         "hist",
-        &[("history_points = [[0.01, 0.01]]", "history_points = [[9e18, 0.01]]")],
+        &[(
+            "history_points = [[0.01, 0.01]]",
+            "history_points = [[9e18, 0.01]]",
+        )],
         "",
         &["output.history_points", "outside the specimen", "line 19"],
     );
     refused_edit(
         "snap",
-        &[("snapshot_points = [[0.01, 0.01]]", "snapshot_points = [[0.01, -1.0]]")],
+        &[(
+            "snapshot_points = [[0.01, 0.01]]",
+            "snapshot_points = [[0.01, -1.0]]",
+        )],
         "",
         &["output.snapshot_points", "outside the specimen"],
     );
@@ -358,7 +371,13 @@ fn xyr_cell_with_case_material_runs() {
     let (o, _) = fe2dem_run(&case, &out, &["--threads", "2"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let g = std::fs::read_to_string(out.join("global.csv")).unwrap();
-    let row: Vec<f64> = g.lines().nth(1).unwrap().split(',').map(|t| t.parse().unwrap()).collect();
+    let row: Vec<f64> = g
+        .lines()
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .map(|t| t.parse().unwrap())
+        .collect();
     let sigma3 = row[6];
     assert!((sigma3 - 1e5).abs() < 0.05 * 1e5, "sigma3 {sigma3}");
 }
@@ -373,9 +392,18 @@ fn pack_with_softer_material_has_the_softer_stress() {
     let p = d.join("cell.pack");
     dem::packing::save_pack(&small_cell(), &p).unwrap();
     let m = d.join("m.toml");
-    std::fs::write(&m, "[material]\ncontact_modulus = 0.88e9\n[dem]\ndamping = 0.2\n").unwrap();
+    std::fs::write(
+        &m,
+        "[material]\ncontact_modulus = 0.88e9\n[dem]\ndamping = 0.2\n",
+    )
+    .unwrap();
     let sxx = |extra: &[&std::ffi::OsStr]| -> f64 {
-        let mut a: Vec<&std::ffi::OsStr> = vec!["rve".as_ref(), "info".as_ref(), "--json".as_ref(), p.as_os_str()];
+        let mut a: Vec<&std::ffi::OsStr> = vec![
+            "rve".as_ref(),
+            "info".as_ref(),
+            "--json".as_ref(),
+            p.as_os_str(),
+        ];
         a.extend_from_slice(extra);
         let (o, _) = run(&a);
         assert!(o.status.success(), "{}", stderr(&o));
@@ -462,10 +490,7 @@ fn case_name_cannot_leave_runs() {
 fn non_utf8_case_material_and_xyr_are_exit_2_with_one_cause() {
     let d = tmpdir("utf8");
     let bad = b"# fe2dem packing text v1\ncell 1 0 0 1\n\xff\xfe\n".to_vec();
-    for (name, args) in [
-        ("c.toml", vec!["run"]),
-        ("p.xyr", vec!["rve", "info"]),
-    ] {
+    for (name, args) in [("c.toml", vec!["run"]), ("p.xyr", vec!["rve", "info"])] {
         let p = d.join(name);
         std::fs::write(&p, &bad).unwrap();
         let mut a: Vec<&std::ffi::OsStr> = args.iter().map(|s| s.as_ref()).collect();
@@ -475,7 +500,11 @@ fn non_utf8_case_material_and_xyr_are_exit_2_with_one_cause() {
         assert_eq!(stderr(&o).matches("not UTF-8").count(), 1, "{}", stderr(&o));
     }
     let x = d.join("ok.xyr");
-    std::fs::write(&x, dem::io::write_xyr(&dem::packing::rve_to_xyr(&small_cell(), vec![]))).unwrap();
+    std::fs::write(
+        &x,
+        dem::io::write_xyr(&dem::packing::rve_to_xyr(&small_cell(), vec![])),
+    )
+    .unwrap();
     let m = d.join("m.toml");
     std::fs::write(&m, b"[material]\n\xff = 1\n").unwrap();
     let (o, t) = run(&[
@@ -535,7 +564,10 @@ fn envelope_sigma3_is_required() {
     let help = String::from_utf8_lossy(&o.stdout);
     assert!(help.contains("--sigma3 <SIGMA3>"), "{help}");
     let usage = help.lines().find(|l| l.contains("Usage")).unwrap();
-    assert!(usage.contains("--sigma3") && !usage.contains("[--sigma3"), "{usage}");
+    assert!(
+        usage.contains("--sigma3") && !usage.contains("[--sigma3"),
+        "{usage}"
+    );
     let o = bin()
         .args(["rve", "envelope", "--packing", "x.pack", "--out", "o"])
         .output()
@@ -569,8 +601,14 @@ fn step_numbers_agree_in_run_log() {
     let (o, _) = fe2dem_run(&case, &out, &[]);
     assert!(o.status.success(), "{}", stderr(&o));
     let log = std::fs::read_to_string(out.join("run.log")).unwrap();
-    assert!(log.contains("load step 1:") && log.contains("step 1:"), "{log}");
-    assert!(log.contains("load step 2:") && log.contains("step 2:"), "{log}");
+    assert!(
+        log.contains("load step 1:") && log.contains("step 1:"),
+        "{log}"
+    );
+    assert!(
+        log.contains("load step 2:") && log.contains("step 2:"),
+        "{log}"
+    );
     assert!(!log.contains("load step 0"), "{log}");
 }
 
@@ -603,7 +641,10 @@ fn full_disk_says_what_was_kept_and_how_to_resume() {
     }
     let log = std::fs::read_to_string(out.join("run.log")).unwrap();
     assert!(log.contains("the disk is full"), "{log}");
-    assert!(std::fs::symlink_metadata(&tmp).is_err(), "the .tmp was left");
+    assert!(
+        std::fs::symlink_metadata(&tmp).is_err(),
+        "the .tmp was left"
+    );
     // Space freed: the resume finishes the run.
     let (o, _) = fe2dem_run(&case, &out, &["--resume"]);
     assert!(o.status.success(), "{}", stderr(&o));
@@ -631,8 +672,11 @@ fn resume_accepts_newton_edits_and_names_other_changes() {
     assert_refused(&o, t, &["`loading.confining_pressure`", "[newton]"]);
     std::fs::write(
         &case,
-        text.replace("force_tolerance = 1e-3", "force_tolerance = 2e-3\nmax_iterations = 30")
-            .replace("axial_strain = 2e-3", "axial_strain = 3e-3"),
+        text.replace(
+            "force_tolerance = 1e-3",
+            "force_tolerance = 2e-3\nmax_iterations = 30",
+        )
+        .replace("axial_strain = 2e-3", "axial_strain = 3e-3"),
     )
     .unwrap();
     let (o, _) = fe2dem_run(&case, &out, &["--resume"]);

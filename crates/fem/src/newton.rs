@@ -318,7 +318,14 @@ impl std::fmt::Display for StepReport {
         writeln!(
             f,
             "load step {}: {} iterations, {} cuts; eps1 = {:.6e}, sigma1 = {:.6e}, sigma3 = {:.6e}, eps3 = {:.6e}, eps_v = {:.6e}",
-            self.step + 1, self.iterations, self.cuts, r.eps1, r.sigma1, r.sigma3, r.eps3, r.eps_v
+            self.step + 1,
+            self.iterations,
+            self.cuts,
+            r.eps1,
+            r.sigma1,
+            r.sigma3,
+            r.eps3,
+            r.eps_v
         )?;
         let table =
             |f: &mut std::fmt::Formatter<'_>, rows: &[IterationRecord]| -> std::fmt::Result {

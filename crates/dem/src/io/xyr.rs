@@ -349,7 +349,11 @@ pub fn parse_xyr(text: &str, source: &str) -> Result<XyrPacking, InputError> {
                 db[0],
                 db[1],
                 db[2],
-                if d == 0.0 { "coincides with" } else { "lies deep inside" },
+                if d == 0.0 {
+                    "coincides with"
+                } else {
+                    "lies deep inside"
+                },
                 disk_lines[a],
                 da[0],
                 da[1],
@@ -423,15 +427,10 @@ fn deep_overlap(p: &XyrPacking) -> Option<(usize, usize, f64)> {
     let heights = [det / hxy.hypot(hyy), det / hxx.hypot(hyx)];
     let nb = heights.map(|h| ((h / (2.0 * r_max)).floor() as usize).clamp(1, 1024));
     let reduced = |d: &[f64; 3]| {
-        let s = [
-            inv[0] * d[0] + inv[1] * d[1],
-            inv[2] * d[0] + inv[3] * d[1],
-        ];
+        let s = [inv[0] * d[0] + inv[1] * d[1], inv[2] * d[0] + inv[3] * d[1]];
         s.map(|v| v - v.floor())
     };
-    let bin_of = |s: [f64; 2]| {
-        [0, 1].map(|a| ((s[a] * nb[a] as f64) as usize).min(nb[a] - 1))
-    };
+    let bin_of = |s: [f64; 2]| [0, 1].map(|a| ((s[a] * nb[a] as f64) as usize).min(nb[a] - 1));
     let mut bins: HashMap<[usize; 2], Vec<usize>> = HashMap::new();
     for (i, d) in p.disks.iter().enumerate() {
         bins.entry(bin_of(reduced(d))).or_default().push(i);

@@ -184,7 +184,12 @@ pub struct EnvelopeArgs {
     #[command(flatten)]
     pub packing: crate::cli::PackingArgs,
     /// Confining pressures (Pa), comma separated.
-    #[arg(long, value_delimiter = ',', allow_negative_numbers = true, required = true)]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_negative_numbers = true,
+        required = true
+    )]
     pub sigma3: Vec<f64>,
     /// Output folder.
     #[arg(long)]
