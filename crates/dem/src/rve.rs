@@ -308,7 +308,7 @@ impl Rve {
         }
         let cut = 2.0 * r_max + self.verlet.skin;
         let bins = (heights[0] / cut).floor() * (heights[1] / cut).floor();
-        if n > 0 && !(bins <= MAX_BINS) {
+        if n > 0 && (bins.is_nan() || bins > MAX_BINS) {
             return Err(format!(
                 "the cell is {bins:e} neighbour bins of its largest disk, above {MAX_BINS:e}: a cell this large for its disks is not supported"
             ));

@@ -156,7 +156,8 @@ fn validation_errors() {
         ("dem", "dt = inf", "finite"),
         ("dem", "dt_safety = 0", "(0, 1]"),
         ("dem", "dt_safety = 1.5", "(0, 1]"),
-        ("dem", "steps_per_strain = 0.5", ">= 1"),
+        ("dem", "steps_per_strain = 0.5", "[1, 1e12]"),
+        ("dem", "steps_per_strain = 1e18", "[1, 1e12]"),
     ];
     for (table, line, word) in cases {
         let key = line.split(' ').next().unwrap();
