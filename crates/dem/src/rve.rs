@@ -48,6 +48,9 @@ pub struct Rve {
     pub bonds_made: u64,
 }
 
+/// Most neighbour bins a cell may have (1e7: 80 MB of bin bookkeeping).
+pub const MAX_BINS: f64 = 1e7;
+
 /// Default Verlet skin as a fraction of the smallest radius.
 pub const SKIN_FRACTION: f64 = 0.25;
 
@@ -92,6 +95,12 @@ impl Rve {
 
     /// Update material / DEM settings (recomputes masses, stiffnesses of
     /// listed pairs and dt). Bond strengths already assigned are kept.
+    ///
+    /// The stored contact forces follow the new stiffnesses: F_n = k_n δ is
+    /// scaled by k_n'/k_n and the shear force (the shear spring's stretch
+    /// times k_t) by k_t'/k_t, so that the cell's stress is the one of its
+    /// geometry under the new material (unchanged stiffnesses leave every
+    /// bit as it was).
     pub fn set_material(&mut self, material: Material, dem: DemSettings) {
         self.material = material;
         self.dem = dem;
@@ -102,8 +111,24 @@ impl Rve {
                 self.parts.radius[self.pairs.j[p] as usize],
             );
             let kn = material.contact_modulus * 2.0 * ri * rj / (ri + rj);
+            let kt = material.stiffness_ratio * kn;
+            let (kn0, kt0) = (self.pairs.kn[p], self.pairs.kt[p]);
+            if kn != kn0 {
+                self.pairs.fn_[p] = if kn0 != 0.0 {
+                    self.pairs.fn_[p] * (kn / kn0)
+                } else {
+                    kn * self.geometry(p).1.max(0.0)
+                };
+            }
+            if kt != kt0 {
+                self.pairs.fs[p] = if kt0 != 0.0 {
+                    self.pairs.fs[p] * (kt / kt0)
+                } else {
+                    0.0
+                };
+            }
             self.pairs.kn[p] = kn;
-            self.pairs.kt[p] = material.stiffness_ratio * kn;
+            self.pairs.kt[p] = kt;
         }
         self.dt = self.auto_dt();
     }
@@ -245,16 +270,106 @@ impl Rve {
             .iter()
             .flatten()
             .chain(p.vel.iter().flatten())
+            .chain(&p.ang_vel)
+            .chain(&p.rot)
             .any(|v| !v.is_finite())
         {
             return Err("a disk has a non-finite position or velocity".into());
+        }
+        let v = &self.verlet;
+        if !(v.pos_ref.is_empty() || v.pos_ref.len() == n)
+            || !(v.skin.is_finite() && v.skin >= 0.0)
+            || v.pos_ref.iter().flatten().any(|x| !x.is_finite())
+        {
+            return Err("the neighbour-list state does not match the disks".into());
         }
         let area = self.cell.area();
         if area.is_nan() || area <= 0.0 || self.cell.h.iter().any(|v| !v.is_finite()) {
             return Err("the cell matrix is degenerate or non-finite".into());
         }
+        if self.cell.vel_grad.iter().any(|v| !v.is_finite())
+            || self.cell.vel_grad.abs().max() * self.dt > 1e-2
+        {
+            return Err(
+                "the cell's velocity gradient is not finite, or strains it by more than 1 % per DEM step"
+                    .into(),
+            );
+        }
+        // The neighbour search needs the cell taller than 4 r_max along
+        // each axis (no disk meets its own image) and at most MAX_BINS bins
+        // of the cut-off 2 r_max + skin.
+        let r_max = p.radius.iter().cloned().fold(0.0, f64::max);
+        let heights = self.cell.perpendicular_heights();
+        if n > 0 && !heights.iter().all(|h| h.is_finite() && *h > 4.0 * r_max) {
+            return Err(format!(
+                "the cell (heights {:e}, {:e} m) is too small for its largest disk (r {r_max:e} m): a disk would touch its own image",
+                heights[0], heights[1]
+            ));
+        }
+        let cut = 2.0 * r_max + self.verlet.skin;
+        let bins = (heights[0] / cut).floor() * (heights[1] / cut).floor();
+        if n > 0 && (bins.is_nan() || bins > MAX_BINS) {
+            return Err(format!(
+                "the cell is {bins:e} neighbour bins of its largest disk, above {MAX_BINS:e}: a cell this large for its disks is not supported"
+            ));
+        }
+        if q.k.iter().flatten().any(|k| k.unsigned_abs() > 1 << 20) {
+            return Err("a pair has an image shift beyond 2^20 cells".into());
+        }
         if self.dt.is_nan() || self.dt <= 0.0 || !self.dt.is_finite() {
             return Err(format!("the time step {} is not positive", self.dt));
+        }
+        Ok(())
+    }
+
+    /// Checks the quantities derived from the state and the material: disk
+    /// masses, pair stiffnesses, forces, bond strengths, the time step and
+    /// the homogenised stress must be finite. The message names the likely
+    /// source (a material value too large, or a damaged state).
+    pub fn check_derived(&self) -> Result<(), String> {
+        let m = &self.material;
+        let p = &self.parts;
+        if p.mass
+            .iter()
+            .chain(&p.inertia)
+            .any(|v| !(v.is_finite() && *v > 0.0))
+        {
+            return Err(format!(
+                "a disk mass or moment of inertia is not a positive finite number (material.density = {:e}, material.thickness = {:e})",
+                m.density, m.thickness
+            ));
+        }
+        let q = &self.pairs;
+        if q.kn.iter().chain(&q.kt).any(|v| !v.is_finite()) {
+            return Err(format!(
+                "a contact stiffness is not finite (material.contact_modulus = {:e}, material.stiffness_ratio = {:e})",
+                m.contact_modulus, m.stiffness_ratio
+            ));
+        }
+        if q.an.iter().chain(&q.at).any(|v| !v.is_finite()) {
+            return Err(format!(
+                "a bond strength is not finite (material.normal_cohesion = {:e}, material.shear_cohesion = {:e})",
+                m.normal_cohesion, m.shear_cohesion
+            ));
+        }
+        if q.fn_.iter().chain(&q.fs).any(|v| !v.is_finite()) {
+            return Err(format!(
+                "a contact force is not finite (material.contact_modulus = {:e})",
+                m.contact_modulus
+            ));
+        }
+        if !(self.dt.is_finite() && self.dt > 0.0) {
+            return Err(format!(
+                "the time step {:e} s is not a positive finite number (dem.dt = {:e}, dem.dt_safety = {:e}, material.contact_modulus = {:e})",
+                self.dt, self.dem.dt, self.dem.dt_safety, m.contact_modulus
+            ));
+        }
+        let s = crate::homogenize::stress(self);
+        if s.iter().any(|v| !v.is_finite()) {
+            return Err(format!(
+                "the cell's stress is not finite: the contact forces overflow (material.contact_modulus = {:e})",
+                m.contact_modulus
+            ));
         }
         Ok(())
     }
