@@ -471,6 +471,16 @@ enum Attempt {
     Fatal(NewtonError),
 }
 
+impl Attempt {
+    /// A retry carries the attempt's table so far.
+    fn with_rows(self, rows: Vec<IterationRecord>) -> Self {
+        match self {
+            Attempt::Retry(r, _) => Attempt::Retry(r, rows),
+            fatal => fatal,
+        }
+    }
+}
+
 impl From<NewtonError> for Attempt {
     fn from(e: NewtonError) -> Self {
         Attempt::Fatal(e)
@@ -681,6 +691,23 @@ impl Scratch {
             factorise_ms: ms(t1, t2),
             solve_ms: ms(t2, t3),
         })
+    }
+
+    /// The material at the current Δu (secant-updated), then K_t, the
+    /// forces and the force ratio.
+    fn respond<M: BatchMaterial>(
+        &mut self,
+        mesh: &Mesh,
+        load: &LoadStep,
+        mat: &mut M,
+        s1: f64,
+        settings: NewtonSettings,
+        secant: Option<(f64, f64)>,
+    ) -> Result<f64, Attempt> {
+        self.evaluate(mesh, mat)?;
+        self.secant_update(secant);
+        self.assemble(mesh, load, s1, settings.load_stiffness);
+        Ok(self.force_ratio())
     }
 
     /// Replaces each response's tangent by its Broyden update
@@ -1028,15 +1055,10 @@ impl Solver {
             // does not read as ‖δu‖/‖Δu‖ ≈ 1.
             let floor = 1e-10 * mesh.lx().max(mesh.ly()) * (sc.du.len() as f64).sqrt();
             let displacement_ratio = dnorm / unorm.max(floor);
-            if let Err(e) = sc.evaluate(mesh, mat) {
-                return Err(match e {
-                    Attempt::Retry(r, _) => Attempt::Retry(r, rows),
-                    fatal => fatal,
-                });
-            }
-            sc.secant_update(secant);
-            sc.assemble(mesh, load, s1, settings.load_stiffness);
-            let mut force_ratio = sc.force_ratio();
+            let mut force_ratio = match sc.respond(mesh, load, mat, s1, settings, secant) {
+                Ok(r) => r,
+                Err(e) => return Err(e.with_rows(rows)),
+            };
             if let (true, Some(r0)) = (settings.line_search, rows.last().map(|r| r.force_ratio))
                 && force_ratio > r0
                 && force_ratio.is_finite()
@@ -1046,15 +1068,10 @@ impl Solver {
                     for ((u, p), d) in sc.du.iter_mut().zip(&du_prev).zip(&sc.rhs) {
                         *u = p + alpha * d;
                     }
-                    if let Err(e) = sc.evaluate(mesh, mat) {
-                        return Err(match e {
-                            Attempt::Retry(r, _) => Attempt::Retry(r, rows),
-                            fatal => fatal,
-                        });
-                    }
-                    sc.secant_update(secant);
-                    sc.assemble(mesh, load, s1, settings.load_stiffness);
-                    force_ratio = sc.force_ratio();
+                    force_ratio = match sc.respond(mesh, load, mat, s1, settings, secant) {
+                        Ok(r) => r,
+                        Err(e) => return Err(e.with_rows(rows)),
+                    };
                     tracing::debug!(
                         "  line search: alpha = {alpha:.3}, |R|/|f| = {force_ratio:.4e}"
                     );
