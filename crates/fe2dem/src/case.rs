@@ -169,7 +169,8 @@ pub struct NewtonTable {
     pub tolerance: f64,
     /// `force_tolerance` of the force ratio (default 1e-2).
     pub force_tolerance: f64,
-    /// `max_iterations` per (sub-)step before it is cut (default 10).
+    /// `max_iterations` per (sub-)step before it is cut (default 40: the
+    /// steps in which a band forms take 15–30; `docs/newton_study.md`).
     pub max_iterations: usize,
     /// `max_cuts`: the smallest sub-step is 2^−max_cuts of a step (default 4).
     pub max_cuts: usize,
@@ -294,7 +295,7 @@ impl Default for NewtonTable {
             criterion: CriterionKind::Force,
             tolerance: 1e-2,
             force_tolerance: 1e-2,
-            max_iterations: 10,
+            max_iterations: 40,
             max_cuts: 4,
             aitken: true,
             accept_unconverged: false,
@@ -819,5 +820,36 @@ impl Case {
     /// The case as run, every default resolved, as TOML.
     pub fn to_toml(&self) -> String {
         toml::to_string(self).unwrap_or_else(|e| format!("# could not serialise the case: {e}\n"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A case without `[newton]` runs with the library's defaults
+    /// (`multiscale::default_newton`, `CellOptions::default`): the two
+    /// places that state the study's choice cannot drift apart.
+    #[test]
+    fn a_case_without_newton_gets_the_library_defaults() {
+        let demo = crate::run::DEMO_CASE;
+        let text: String = {
+            // The demo case with any [newton] table dropped.
+            let mut out = String::new();
+            let mut skip = false;
+            for line in demo.lines() {
+                if line.starts_with('[') {
+                    skip = line.trim() == "[newton]";
+                }
+                if !skip {
+                    out.push_str(line);
+                    out.push('\n');
+                }
+            }
+            out
+        };
+        let case = Case::parse(&text, "demo.toml", "demo").unwrap();
+        assert_eq!(case.newton_settings(), multiscale::default_newton());
+        assert_eq!(case.cell_options(), multiscale::CellOptions::default());
     }
 }

@@ -270,3 +270,35 @@ fn prepared_cells_are_small_and_read_back() {
     }
     assert!(n >= 9, "only {n} cells in {}", cells.display());
 }
+
+/// "Converged means in equilibrium": accepting a step that is out of
+/// balance is an opt-in for diagnosis, never a shipped setting. Every case
+/// file is checked, so a case that sets `accept_unconverged = true` (or
+/// turns the force test off) fails here. The one exception to the force
+/// test is `bench_escript.toml`, which times the original code's own
+/// problem as the original solves it (its displacement test).
+#[test]
+fn no_shipped_case_accepts_an_unconverged_step() {
+    for case in case_files() {
+        let t = read_table(&case);
+        let Some(newton) = t.get("newton").and_then(|v| v.as_table()) else {
+            continue;
+        };
+        assert_ne!(
+            newton.get("accept_unconverged").and_then(|v| v.as_bool()),
+            Some(true),
+            "{} sets newton.accept_unconverged",
+            case.display()
+        );
+        let timing_the_original = case.file_name().is_some_and(|n| n == "bench_escript.toml");
+        if let Some(c) = newton.get("criterion").and_then(|v| v.as_str())
+            && !timing_the_original
+        {
+            assert!(
+                c == "force" || c == "both",
+                "{}: criterion = {c:?} does not test the force ratio",
+                case.display()
+            );
+        }
+    }
+}

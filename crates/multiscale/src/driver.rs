@@ -55,6 +55,22 @@ pub struct BiaxialConfig {
     pub hydrostatic_to: Option<f64>,
 }
 
+/// The Newton settings the study of `docs/newton_study.md` chose for the
+/// DEM cells (a case file without `[newton]` gets the same): the force
+/// test at 1e-2, at most 40 iterations per sub-step (a step in which a band
+/// forms takes 15–30), 4 halvings, Aitken relaxation, nothing accepted out
+/// of balance.
+pub fn default_newton() -> NewtonSettings {
+    NewtonSettings {
+        criterion: fem::Criterion::Force { tol: 1e-2 },
+        max_iterations: 40,
+        max_cuts: 4,
+        aitken: true,
+        accept_unconverged: false,
+        ..NewtonSettings::default()
+    }
+}
+
 impl Default for BiaxialConfig {
     /// The paper's specimen (50 mm × 50 mm, 14 × 14) at σ₃ = 10 MPa,
     /// 0.1 % per step, homogeneous, 1 step.
@@ -67,7 +83,7 @@ impl Default for BiaxialConfig {
             confining_pressure: 10e6,
             strain_increment: 1e-3,
             steps: 1,
-            newton: NewtonSettings::default(),
+            newton: default_newton(),
             cells: CellOptions::default(),
             heterogeneity: Heterogeneity::Homogeneous,
             hydrostatic_to: None,

@@ -19,7 +19,7 @@ pub mod heterogeneity;
 pub mod lattice_cell;
 pub mod material;
 
-pub use driver::{BiaxialConfig, BiaxialRun, StepRow, run_biaxial};
+pub use driver::{BiaxialConfig, BiaxialRun, StepRow, default_newton, run_biaxial};
 pub use error::MultiscaleError;
 pub use heterogeneity::{CorrelatedField, GaussianField, Heterogeneity, WeakPoints};
 pub use lattice_cell::{LatticeCell, lattice_cell};
