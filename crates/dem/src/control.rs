@@ -1,5 +1,5 @@
-//! Cell controllers (SPEC §1.4): a stress servo on chosen normal components
-//! of σ with a bounded strain rate (after YADE's `PeriTriaxController`), and
+//! Cell controllers (`docs/model.md`, "Stress servo and mixed control"): a
+//! stress servo on chosen normal components of σ with a bounded strain rate (after YADE's `PeriTriaxController`), and
 //! mixed control (a constant strain rate on one axis, a constant stress on
 //! the other) for drained biaxial tests.
 //!

@@ -1,4 +1,5 @@
-//! Homogenised quantities of a cell, computed on demand (SPEC §1.3).
+//! Homogenised quantities of a cell, computed on demand (`docs/model.md`,
+//! "Homogenisation").
 
 use crate::contacts::PairState;
 use crate::rve::{Rve, Stepper};

@@ -1,7 +1,8 @@
-//! Single-cell laboratory tests (SPEC §1.4): isotropic compression with its
+//! Single-cell laboratory tests (`docs/model.md`, "Laboratory tests on one
+//! cell"): isotropic compression with its
 //! knee P*, and drained (constant σ3) or fixed-lateral biaxial tests with
 //! their yield point C*. Each returns curve rows ([`Row`], the columns of
-//! `curve.csv`, SPEC §6).
+//! `curve.csv`, `docs/cli.md`, "Outputs").
 //!
 //! Axes: x lateral, y axial. σ1 = σ_yy, σ3 = σ_xx (compression positive),
 //! p = (σ1 + σ3)/2, q = σ1 − σ3, ε1 = 1 − H_yy/H_yy,0, ε3 = 1 − H_xx/H_xx,0,

@@ -1,4 +1,4 @@
-//! The material table and DEM settings (SPEC §6, "Material table").
+//! The material table and DEM settings (`docs/cli.md`, "Material table").
 //!
 //! A material file is TOML with two optional tables, `[material]` and `[dem]`;
 //! every key is optional and takes the default documented on its field. Unknown
@@ -78,7 +78,8 @@ impl Default for Material {
 pub struct DemSettings {
     /// `damping` — Cundall local non-viscous damping coefficient
     /// (dimensionless), on the fluctuating velocities, per component:
-    /// a ← a (1 − damping · sign(a v)). Must be in [0, 1). Default 0.1.
+    /// a ← a (1 − damping · sign(a (v + a dt/2))). Must be in [0, 1).
+    /// Default 0.1.
     pub damping: f64,
     /// `dt` — time step (s). > 0: use it; 0: automatic,
     /// dt = dt_safety · min over disks of √(m / k_n). Must be ≥ 0. Default 0.

@@ -1,5 +1,5 @@
 //! Converting between a cell and its files: the `.xyr` exchange text
-//! (SPEC §6, via [`crate::io::xyr`]) and the native, versioned,
+//! (`docs/cli.md`, "Packing text format v1", via [`crate::io::xyr`]) and the native, versioned,
 //! self-contained `.pack` file (the whole [`Rve`] state, postcard-encoded and
 //! zstd-compressed behind a magic and version header).
 

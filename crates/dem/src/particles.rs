@@ -1,6 +1,7 @@
 //! Disks, one array per field (as LAMMPS keeps atoms).
 //!
-//! A disk is a cylinder of thickness t: m = ρ t π r², I = ½ m r² (SPEC §1.1).
+//! A disk is a cylinder of thickness t: m = ρ t π r², I = ½ m r² (`docs/model.md`,
+//! "Disks").
 //! Velocities stored here are the *fluctuations* about the affine field of the
 //! cell (v = L·x + ṽ, ω = ω_affine + ω̃); the rotation θ is total.
 

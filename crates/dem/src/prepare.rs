@@ -1,4 +1,5 @@
-//! RVE preparation with dual porosity (SPEC §1.5, paper §2.1.2), and the
+//! RVE preparation with dual porosity (`docs/model.md`, "Cell preparation
+//! with dual porosity"; paper §2.1.2), and the
 //! particle removal it needs.
 //!
 //! The recipe, every knob a field of [`Recipe`]:

@@ -16,7 +16,7 @@
 //! per 0.01 s at dt = 1e-6 s (the reference dt: 3.1e-2 after 1e5 steps),
 //! 1.3e-3 at 5e-7 s, 0.9e-3 at 2.5e-7 s, ~5e-4 at 1e-7 s — and does not
 //! depend on the vibration amplitude. It comes from the incremental shear
-//! law (SPEC §1.2, as YADE): the increment −k_t Δu_t of the step
+//! law (`docs/model.md`, "Contact law"; as YADE): the increment −k_t Δu_t of the step
 //! x_{n−1} → x_n is taken in the contact frame at x_n (end point, not
 //! midpoint), so the prestressed shear force F_s⁰ does O(F_s⁰ Δθ Δδ) of
 //! unbooked work per step. It vanishes with dt and is absent without shear

@@ -5,11 +5,10 @@ use dem::io::xyr::{PairLine, XyrPacking, parse_xyr, write_xyr};
 use proptest::prelude::*;
 use std::path::PathBuf;
 
-/// The YADE reference folder, looked for in the workspace and the shared
-/// folder (override with `FE2DEM_REFERENCE_DIR`, the folder holding
-/// `yade-rve-A`).
+/// A file of the YADE reference folder, `tests/data/yade-rve-A`.
 fn reference_file(name: &str) -> Option<PathBuf> {
-    // A copy of shared/reference/yade-rve-A lives in the repository so that
+    // The YADE reference data supplied with the project brief live in the
+    // repository (tests/data/yade-rve-A), so that
     // these tests always run (never skip) on a fresh clone.
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("tests/data/yade-rve-A")

@@ -7,7 +7,8 @@ use dem::material::{
 use std::path::PathBuf;
 
 fn reference_file(name: &str) -> Option<PathBuf> {
-    // A copy of shared/reference/yade-rve-A lives in the repository so that
+    // The YADE reference data supplied with the project brief live in the
+    // repository (tests/data/yade-rve-A), so that
     // these tests always run (never skip) on a fresh clone.
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("tests/data/yade-rve-A")

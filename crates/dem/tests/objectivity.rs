@@ -1,6 +1,7 @@
 //! A rigid rotation of the cell only rotates the stress and loads no contact
-//! (SPEC §1.1: every disk turns with the affine spin ½(L_yx − L_xy), and
-//! the relative velocity includes L·l). Checked on the bonded YADE
+//! (`docs/model.md`, "Periodic cell and its kinematics": every disk turns
+//! with the affine spin ½(L_yx − L_xy), and the relative velocity includes
+//! L·l). Checked on the bonded YADE
 //! reference cell (1155 bonds at 10 MPa) two ways:
 //!
 //! 1. `affine_move` by an exact finite rotation (I + G = R(0.1 rad)), no

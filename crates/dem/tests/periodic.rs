@@ -1,6 +1,7 @@
 //! A contact across the periodic boundary is the same contact as inside the
-//! cell (SPEC §1.1: the branch uses the image shift H·k, the relative
-//! velocity the affine part L·l). The same bonded pair — same branch, same
+//! cell (`docs/model.md`, "Periodic cell and its kinematics": the branch
+//! uses the image shift H·k, the relative velocity the affine part L·l).
+//! The same bonded pair — same branch, same
 //! velocities and spins, same L — is placed in the middle of the cell and
 //! straddling the boundary in x, in y and at a corner (both orientations),
 //! in a square and in a sheared cell H = [[L, 0.3L], [0, L]], and run for

@@ -1,5 +1,5 @@
 //! The contact-stiffness tangent against an affine finite difference of the
-//! stress (SPEC §1.3) on the bonded YADE reference cell (691 disks, 1155
+//! stress (`docs/model.md`, "Cell tangents") on the bonded YADE reference cell (691 disks, 1155
 //! bonds, 10 MPa): for several directions G of ∇Δu, move every disk with the
 //! cell by ±h G (`affine_move`, no DEM step), and compare the central
 //! difference of the tension-positive stress −σ with D : G.

@@ -1,5 +1,6 @@
 //! Two disks in a big periodic cell (1 m, so that no image ever interacts):
-//! the bonded linear law of SPEC §1.2 checked against hand calculations —
+//! the bonded linear law (`docs/model.md`, "Contact law") checked against
+//! hand calculations —
 //! spring force and stress, tension break, shear break, sliding, rolling.
 //!
 //! Where the disks must follow a prescribed motion they are made "heavy"

@@ -1,6 +1,7 @@
-//! Against YADE: the bonded type-A cell of `shared/reference/yade-rve-A`
-//! deformed with L = diag(0, −1 /s) at dt = 1e-6 s reproduces YADE's
-//! `biaxial_fixed.csv`. The physics of SPEC §1 agrees with YADE to about
+//! Against YADE: the bonded type-A cell of `tests/data/yade-rve-A` (the YADE
+//! reference data supplied with the project brief) deformed with
+//! L = diag(0, −1 /s) at dt = 1e-6 s reproduces YADE's `biaxial_fixed.csv`.
+//! The cell physics (`docs/model.md`, "The DEM cell") agrees with YADE to about
 //! four digits up to 0.8 % axial strain, so the 0.5 % tolerance on σ1 and σ3
 //! leaves room only for round-off and step-order details, not for a bug
 //! (e.g. dropping the affine relative velocity makes the cell ≈ 10 % soft).

@@ -9,7 +9,7 @@
 //! [specimen]                      # width, height (m), nx, ny
 //! [loading]                       # kind = "biaxial", confining_pressure, strain_per_step, axial_strain
 //! [cell]                          # packing = "FILE.pack" | "FILE.xyr" | "builtin:yade-rve-A"; consolidate
-//! [material] / [dem]              # overrides of the packing's settings (SPEC §6 names)
+//! [material] / [dem]              # overrides of the packing's settings (docs/cli.md, "Material table")
 //! [heterogeneity]                 # kind = "homogeneous" | "gaussian" | "weak_points" | "correlated"
 //! [newton]                        # criterion, tolerance, max_iterations, max_cuts
 //! [output]                        # every, checkpoint_every, history_points, snapshot_points, snapshot_every
@@ -49,7 +49,8 @@ pub struct Case {
     /// seconds (one of `[cell]` and `[elastic]`).
     #[serde(default)]
     pub elastic: Option<ElasticTable>,
-    /// Overrides of the packing's `[material]` (SPEC §6 names); absent: the packing's own.
+    /// Overrides of the packing's `[material]` (`docs/cli.md`, "Material table");
+    /// absent: the packing's own.
     #[serde(default)]
     pub material: Option<Material>,
     /// Overrides of the packing's `[dem]` settings.

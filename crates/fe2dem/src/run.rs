@@ -1,5 +1,5 @@
 //! `fe2dem run` and `fe2dem demo`: the coupled multiscale run with its
-//! outputs (SPEC §5), checkpoints and resume.
+//! outputs (`docs/cases.md`, "Outputs"), checkpoints and resume.
 //!
 //! Output folder: `case.toml` (the case as run, every default resolved,
 //! with the code version), `run.log` (convergence tables), `global.csv`,

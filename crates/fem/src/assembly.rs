@@ -9,7 +9,8 @@
 //! - material stiffness K = Σ_g Bᵀ D B w |J|,
 //!   K\[(2n+i),(2m+k)\] += ∂Nₙ/∂xⱼ D\[(2i+j),(2k+l)\] ∂Nₘ/∂xₗ w|J|,
 //!
-//! all over the last converged configuration (updated Lagrangian, SPEC §2).
+//! all over the last converged configuration (updated Lagrangian;
+//! `docs/model.md`, "Residual and tangent").
 //!
 //! Follower pressure p on a boundary edge, integrated on the current edge
 //! x = xₙ + Δu with the outward normal n ds = (y′, −x′) ds (edges run
@@ -358,7 +359,7 @@ mod tests {
     use super::*;
 
     /// The follower-pressure load stiffness against central differences of
-    /// f_ext (STYLE.md item 7). f_ext is quadratic in u, so central
+    /// f_ext. f_ext is quadratic in u, so central
     /// differences are exact up to round-off: tolerance 1e-8·p.
     #[test]
     fn follower_pressure_stiffness_matches_finite_differences() {

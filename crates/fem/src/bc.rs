@@ -7,7 +7,8 @@
 //! the Dirichlet increments are scaled by s₁ − s₀ and the pressures/forces
 //! take their value at s₁.
 //!
-//! Biaxial test (SPEC §2, Fig. 4): bottom u_y = 0 (smooth), bottom-centre
+//! Biaxial test (`docs/model.md`, "Boundary conditions"; paper Fig. 4):
+//! bottom u_y = 0 (smooth), bottom-centre
 //! node also u_x = 0, top u_y prescribed (displacement control, downward in
 //! compression), left and right edges under the confining pressure σ₃ as a
 //! follower traction. Hydrostatic test: the same bottom support, pressure on
@@ -64,7 +65,7 @@ pub enum LoadKind {
     Custom,
 }
 
-/// Biaxial compression step (SPEC §2).
+/// Biaxial compression step (`docs/model.md`, "Boundary conditions").
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Biaxial {
     /// σ₃ on the left and right edges, > 0 compression (Pa).
@@ -141,7 +142,7 @@ fn bottom_support(mesh: &Mesh) -> Vec<Dirichlet> {
 }
 
 impl LoadStep {
-    /// The biaxial step of SPEC §2 on `mesh`.
+    /// The biaxial step (`docs/model.md`, "Boundary conditions") on `mesh`.
     pub fn biaxial(mesh: &Mesh, b: &Biaxial) -> Self {
         let bd = mesh.boundary();
         let mut dirichlet = bottom_support(mesh);

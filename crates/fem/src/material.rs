@@ -6,7 +6,8 @@
 //! - `grad_du[g]` is G = ∇Δu, Gₖₗ = ∂Δuₖ/∂xₗ, with x the configuration of
 //!   the last converged step, and Δu the *total* increment since the last
 //!   [`BatchMaterial::commit`]. Every Newton iteration restarts from the
-//!   committed state (path independence within a step, SPEC §2).
+//!   committed state (path independence within a step; `docs/model.md`,
+//!   "Coupling").
 //! - The tangent is a 4×4 matrix over the flattened 2×2 index a = 2i + j
 //!   (0: xx, 1: xy, 2: yx, 3: yy):
 //!   dσᵢⱼ = D\[(2i+j, 2k+l)\] dGₖₗ. D may be unsymmetric.
@@ -89,7 +90,7 @@ pub enum MaterialError {
 }
 
 /// A material acting on all Gauss points at once, with trial and committed
-/// state kept apart (deal.II step-44's `PointHistory`, STYLE.md item 2).
+/// state kept apart (after deal.II step-44's `PointHistory`).
 pub trait BatchMaterial {
     /// Number of Gauss points served.
     fn len(&self) -> usize;

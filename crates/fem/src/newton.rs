@@ -1,4 +1,5 @@
-//! Newton–Raphson per load step with step cutting (SPEC §2).
+//! Newton–Raphson per load step with step cutting (`docs/model.md`,
+//! "Newton–Raphson").
 //!
 //! In a (sub-)step [s₀, s₁] the unknown is the displacement increment Δu
 //! from the last converged configuration xₙ, over which everything is
@@ -391,7 +392,7 @@ pub(crate) struct IterationTimes {
     pub solve_ms: f64,
 }
 
-/// Workspace of the driver: nothing here is state (STYLE.md item 3).
+/// Workspace of the driver: nothing here is state (that is [`FemState`]).
 pub(crate) struct Scratch {
     pub pattern: SparsePattern,
     symbolic: SymbolicLu<usize>,

@@ -27,7 +27,8 @@ pub const GAUSS_1D_3: [(f64, f64); 3] = [(-G3, 5.0 / 9.0), (0.0, 8.0 / 9.0), (G3
 /// the material's Gauss points).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum QuadratureRule {
-    /// 2×2 Gauss points, reduced integration of Q8 (SPEC §2, the default).
+    /// 2×2 Gauss points, reduced integration of Q8 (the default; `docs/model.md`,
+    /// "Mesh, element and quadrature").
     #[default]
     Reduced2x2,
     /// 3×3 Gauss points, full integration of Q8.

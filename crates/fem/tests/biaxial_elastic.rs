@@ -1,5 +1,6 @@
 //! Elastic biaxial compression and hydrostatic loading against the
-//! analytic plane-strain solutions (SPEC §2 boundary conditions).
+//! analytic plane-strain solutions (the boundary conditions of
+//! `docs/model.md`, "Boundary conditions").
 //!
 //! Biaxial, with the specimen consolidated at σ₃ (every Gauss point at
 //! −σ₃ I, in equilibrium with the confining pressure): the lateral stress

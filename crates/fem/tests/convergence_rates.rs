@@ -1,4 +1,4 @@
-//! Manufactured-solution convergence rates (STYLE.md item 7, after fenris
+//! Manufactured-solution convergence rates (after fenris
 //! `tests/convergence_tests/`).
 //!
 //! Plane-strain linear elasticity on [0, 1]² with

@@ -1,4 +1,4 @@
-//! FEM patch test (STYLE.md item 7): on a distorted mesh, prescribing the
+//! FEM patch test: on a distorted mesh, prescribing the
 //! boundary nodes of a linear displacement field u = a + A x must
 //! reproduce it at every interior node and give the same constant stress
 //! at every Gauss point.

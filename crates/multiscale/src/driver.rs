@@ -1,4 +1,5 @@
-//! The coupled drained biaxial test (SPEC §2, Fig. 4): a structured Q8 mesh
+//! The coupled drained biaxial test (`docs/model.md`, "Coupling" and
+//! "Boundary conditions"; paper Fig. 4): a structured Q8 mesh
 //! with one DEM cell per Gauss point, displacement-controlled load steps.
 //!
 //! Set-up: every cell starts as a clone of one packing (`template`),

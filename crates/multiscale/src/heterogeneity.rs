@@ -1,4 +1,5 @@
-//! Bond-strength heterogeneity over the Gauss points (SPEC §3, paper §2.2,
+//! Bond-strength heterogeneity over the Gauss points (`docs/model.md`,
+//! "Heterogeneity"; paper §2.2,
 //! Fig. 5).
 //!
 //! Every variant yields, per Gauss point, the strengths (C_n, C_t) that its
@@ -156,7 +157,7 @@ impl GaussianField {
 ///
 /// `points` names positions (m, reference configuration); each selects the
 /// Gauss point nearest to it (lowest index on a tie). Without `points`, the
-/// default pair (SPEC §3): the Gauss point nearest the specimen centre
+/// default pair (`docs/model.md`, "Heterogeneity"): the Gauss point nearest the specimen centre
 /// (lx/2, ly/2) among those strictly below-left of it, and the one nearest
 /// among those strictly above-right. On a mesh with even nx and ny the
 /// centre is a node, and these are the Gauss point of the lower-left element

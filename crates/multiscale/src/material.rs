@@ -1,4 +1,5 @@
-//! DEM cells as the FEM's batch material (SPEC §2): one periodic bonded-disk
+//! DEM cells as the FEM's batch material (`docs/model.md`, "Coupling"): one
+//! periodic bonded-disk
 //! cell per Gauss point.
 //!
 //! Every Gauss point g holds its **committed** cell (the state of the last

@@ -1,4 +1,4 @@
-//! Bond-strength fields (SPEC §3): reproducible by seed, position-based
+//! Bond-strength fields (`docs/model.md`, "Heterogeneity"): reproducible by seed, position-based
 //! Gaussian values that a 2× refined mesh reproduces, the documented weak
 //! points, and the correlated field's statistics.
 

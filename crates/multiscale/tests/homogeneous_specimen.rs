@@ -4,8 +4,8 @@
 //! reproduces the coupled stresses (bitwise for the Gauss point whose
 //! sequence it replays, to round-off for the others).
 //!
-//! Why it holds: with uniform material, the boundary conditions of SPEC §2
-//! (smooth bottom, bottom-centre node fixed in x, uniform top displacement,
+//! Why it holds: with uniform material, the boundary conditions of
+//! `docs/model.md`, "Boundary conditions" (smooth bottom, bottom-centre node fixed in x, uniform top displacement,
 //! uniform follower pressure on the sides) admit an affine solution, which
 //! Q8 represents exactly, and each Newton correction of a uniform tangent
 //! under uniform-traction residuals is affine again. The cells therefore

@@ -1,5 +1,5 @@
 //! Same input, 1, 2 or 4 rayon threads: bitwise-identical stresses, cell
-//! states and global curve (STYLE.md item 7, after Rapier's
+//! states and global curve (after Rapier's
 //! `thread_count_determinism.rs`). Each cell is solved by one thread with
 //! thread-local scratch and written to its own index, so the thread count
 //! cannot change a single bit.

@@ -1,6 +1,7 @@
 //! Input and output of packings in exchange formats.
 //!
-//! - [`xyr`]: the packing text format v1 (`.xyr`, SPEC §6).
+//! - [`xyr`]: the packing text format v1 (`.xyr`, `docs/cli.md`, "Packing text
+//!   format v1").
 
 pub mod xyr;
 

@@ -1,4 +1,5 @@
-//! Packing text format v1 (`.xyr`, SPEC §6), for exchange with other codes.
+//! Packing text format v1 (`.xyr`, `docs/cli.md`, "Packing text format v1"),
+//! for exchange with other codes.
 //!
 //! ```text
 //! # fe2dem packing text v1        <- first line, exactly

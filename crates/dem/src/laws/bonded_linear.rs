@@ -1,4 +1,5 @@
-//! The bonded linear contact law of the paper (§2.1.1, Fig. 2; SPEC §1.2),
+//! The bonded linear contact law of the paper (§2.1.1, Fig. 2; `docs/model.md`,
+//! "Contact law"),
 //! as YADE's `Law2_ScGeom6D_CohFrictPhys_CohesionMoment` with fragile bonds
 //! and no moment transfer.
 //!

@@ -1,4 +1,4 @@
 //! Element formulations. Only the eight-node serendipity quadrilateral is
-//! needed (SPEC §2).
+//! needed (`docs/model.md`, "Mesh, element and quadrature").
 
 pub mod q8;

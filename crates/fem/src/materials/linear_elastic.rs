@@ -193,8 +193,8 @@ impl BatchMaterial for LinearElastic {
 mod tests {
     use super::*;
 
-    /// Finite-difference check of the tangent at G = 0, where it is exact
-    /// (STYLE.md item 7): central differences with h = 1e-7 have an error
+    /// Finite-difference check of the tangent at G = 0, where it is exact:
+    /// central differences with h = 1e-7 have an error
     /// O(h²·|σ|) ≈ 1e-14·E, well inside the 1e-6·E tolerance.
     #[test]
     fn tangent_matches_finite_differences_at_zero_increment() {
