@@ -1,4 +1,4 @@
-//! Command-line interface (SPEC §6). Keep names stable: scripts rely on them.
+//! Command-line interface (`docs/cli.md`). Keep names stable: scripts rely on them.
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;

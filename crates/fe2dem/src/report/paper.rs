@@ -1,4 +1,4 @@
-//! The paper's numbers (SPEC §4: Table 2, Table 3 and the headline results)
+//! The paper's numbers (`docs/cases.md`, "What a reproduction is judged against": Table 2, Table 3 and the headline results)
 //! to set beside a run's.
 
 /// One row of Table 2, with the Table 3 and text numbers where given.
