@@ -17,7 +17,11 @@ pub struct Cli {
 /// Top-level commands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
-    /// Run the built-in default case (minutes on a laptop).
+    /// Run the built-in demo: a reduced Case I, a few minutes on 2 cores.
+    ///
+    /// The case is cases/demo.toml: 4 × 4 Q8 with the built-in YADE type-A
+    /// cell at its 64 Gauss points, c_v = 5 %, σ3 = 10 MPa, 0.1 % per load
+    /// step to 3 %; the first peak near ε1 = 1.9 %.
     Demo {
         /// Output folder.
         #[arg(long, default_value = "runs/demo")]

@@ -646,7 +646,7 @@ fn run_in_pool(case: Case, opts: &RunOptions) -> anyhow::Result<RunSummary> {
                 let msg = format!("run failed at load step {}: {e}", run.steps_done() + 1);
                 log.line(&msg);
                 log.line(&format!(
-                    "outputs and the checkpoint up to load step {} are kept. To go on from there, change only keys that may change on resume — [newton] (e.g. max_iterations, max_cuts, tolerances, accept_unconverged), [output] (except history_points) or loading.axial_strain — and run `fe2dem run {} --out {} --resume`; any other change needs a new --out",
+                    "outputs and the checkpoint up to load step {} are kept. To go on from there, change only keys that may change on resume — [newton] (e.g. max_iterations, max_cuts, tolerances, accept_unconverged), [output] (except history_points) or loading.axial_strain — and run `fe2dem run {} --out {} --resume`; any other change needs a new --out (why such a step may not converge: README, \"Quick start\", \"Known limit\")",
                     run.steps_done(),
                     opts.case_source,
                     out.display()
@@ -727,7 +727,7 @@ fn run_in_pool(case: Case, opts: &RunOptions) -> anyhow::Result<RunSummary> {
         );
         if row.unconverged > 0 {
             log.line(&format!(
-                "WARNING load step {step}: {} sub-step(s) accepted WITHOUT convergence (newton.accept_unconverged; README, Quick start, explains why)",
+                "WARNING load step {step}: {} sub-step(s) accepted WITHOUT convergence (newton.accept_unconverged, for diagnosis; explained in README, \"Quick start\", the paragraph \"Newton converges when the force ratio ...\")",
                 row.unconverged
             ));
         }

@@ -292,9 +292,9 @@ fn every_figure_of_a_tiny_run_and_identical_regeneration() {
     // Cells before and after the burst at step 19 (snapshots 10, 15, 25).
     for s in [15, 25] {
         let d = f.join("cells").join(format!("gp_{centre}_step_{s:04}"));
-        assert_eq!(png_size(&d.join("force_chains.png")), (900, 900));
-        assert_eq!(png_size(&d.join("rose_compressive.png")), (700, 700));
-        assert_eq!(png_size(&d.join("rose_tensile.png")), (700, 700));
+        assert_eq!(png_size(&d.join("force_chains.png")), (900, 1010));
+        assert_eq!(png_size(&d.join("rose_compressive.png")), (700, 760));
+        assert_eq!(png_size(&d.join("rose_tensile.png")), (700, 760));
         assert!(d.join("force_chains.svg").exists());
     }
     assert!(
@@ -344,6 +344,13 @@ fn every_figure_of_a_tiny_run_and_identical_regeneration() {
     // at ε1 = 1.44 %, so step 15: p = 22.5 MPa.
     assert!((p - 22.5).abs() <= 1.0, "C* = {p} MPa: {cline}");
     assert!(md.contains("Beside the paper (Table 2, Case I)"));
+    // A 6 × 6 mesh is not the paper's Case I.
+    assert!(md.contains("A reduced Case I (6 × 6)"), "{md}");
+    assert!(!md.contains("The paper's Case I"), "{md}");
+    assert!(
+        md.contains("| debonding peak | N = 400 at ε1 = 1.90 % |"),
+        "{md}"
+    );
     assert!(md.contains("| yield ε1 (%) | 1.8 | 1.80 |"), "{md}");
     assert!(md.contains("inside band"), "{md}");
     // report.json: the stages, C*, the band at every output step, the clearest.
@@ -355,6 +362,7 @@ fn every_figure_of_a_tiny_run_and_identical_regeneration() {
     );
     assert!(js["stages"]["yield_q"].as_f64().unwrap() > 0.0);
     assert!((js["stages"]["n_peak_strain"].as_f64().unwrap() - 0.019).abs() < 1e-9);
+    assert_eq!(js["stages"]["n_rising_at_end"], false);
     assert!((js["stages"]["second_peak_strain"].as_f64().unwrap() - 0.045).abs() < 1e-9);
     assert!(js["p_star"].is_null());
     assert!(
@@ -509,6 +517,51 @@ fn bad_files_are_named() {
     let out = report(&dir.join("nope"));
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("not a run folder"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A run cut while debonding still rises (the demo to 3 %): its last step
+/// breaks the most bonds, which the report must not call a peak.
+#[test]
+fn debonding_rising_at_the_end_is_no_peak() {
+    let dir = tmpdir("rising");
+    synth_run(&dir, "synthetic-cut", 4, false);
+    let g = std::fs::read_to_string(dir.join("global.csv")).unwrap();
+    let mut lines: Vec<String> = g.lines().take(1 + 31).map(String::from).collect();
+    // Step 30 breaks 500 bonds, more than the burst of step 19 (400).
+    let last = lines.last_mut().unwrap();
+    let mut cols: Vec<String> = last.split(',').map(String::from).collect();
+    cols[10] = "500".into();
+    *last = cols.join(",");
+    std::fs::write(dir.join("global.csv"), lines.join("\n") + "\n").unwrap();
+    for s in (35..=STEPS).step_by(5) {
+        let _ = std::fs::remove_file(dir.join("gauss").join(format!("step_{s:04}.csv")));
+    }
+    let out = report(&dir);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let md = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    assert!(md.contains("A reduced Case I (4 × 4)"), "{md}");
+    assert!(
+        md.contains(
+            "| debonding peak | none: debonding still rising at the end of the run (ε1 = 3.00 %, N = 500 in its last step) |"
+        ),
+        "{md}"
+    );
+    assert!(
+        md.contains("| debonding peak ε1 (%) | 1.9 | – (still rising at the end of the run) |"),
+        "{md}"
+    );
+    let svg = std::fs::read_to_string(dir.join("figures/fig06_q_N.svg")).unwrap();
+    assert!(!svg.contains("N peak"), "fig06 marks no debonding peak");
+    let js: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+    assert!(js["stages"]["n_peak_strain"].is_null(), "{js}");
+    assert_eq!(js["stages"]["n_rising_at_end"], true);
+    assert!((js["stages"]["n_max_strain"].as_f64().unwrap() - 0.030).abs() < 1e-9);
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -940,7 +940,7 @@ impl Solver {
                         && matches!(reason, StepFailure::NotConverged { .. })
                     {
                         tracing::warn!(
-                            "load step {}: sub-step [{s:.6}, {to:.6}] ACCEPTED WITHOUT CONVERGENCE ({reason})",
+                            "load step {}: sub-step [{s:.6}, {to:.6}] ACCEPTED WITHOUT CONVERGENCE ({reason}; accept_unconverged, explained in README, \"Quick start\")",
                             step + 1
                         );
                         report.unconverged += 1;

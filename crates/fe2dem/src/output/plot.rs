@@ -9,6 +9,7 @@ use anyhow::Context;
 use dem::Rve;
 use dem::homogenize;
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use std::path::Path;
 use std::sync::Once;
@@ -31,7 +32,7 @@ pub fn init_font() {
 pub struct Series {
     /// Legend label.
     pub name: String,
-    /// (x, y) points.
+    /// (x, y) points, joined in order; a non-finite point is a gap.
     pub points: Vec<(f64, f64)>,
 }
 
@@ -96,7 +97,71 @@ fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
-fn draw_chart<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, c: &Chart) -> anyhow::Result<()>
+/// The pieces a curve is drawn as, in order. A non-finite point ends a
+/// piece (a gap in the data is not bridged) and a piece of one point is a
+/// dot. In a bitmap every segment is a piece of its own: plotters fills a
+/// path wider than 1 px as one polygon (its two offset sides), and where the
+/// path turns back sharply or crosses itself that polygon crosses itself
+/// (the inner corner of a near-reversal lies far beyond the path), so its
+/// scanline fill draws straight strokes that are not in the data and thins
+/// others. A two-point path is a rectangle, which fills exactly. In SVG the
+/// viewer strokes the path itself, so each run of finite points is one
+/// polyline.
+pub fn stroke_pieces(points: &[(f64, f64)], bitmap: bool) -> Vec<Vec<(f64, f64)>> {
+    let mut out = Vec::new();
+    for run in points
+        .split(|p| !(p.0.is_finite() && p.1.is_finite()))
+        .filter(|r| !r.is_empty())
+    {
+        if bitmap && run.len() > 2 {
+            out.extend(run.windows(2).map(|w| w.to_vec()));
+        } else {
+            out.push(run.to_vec());
+        }
+    }
+    out
+}
+
+/// Draw a curve's pieces ([`stroke_pieces`]) on a chart: one series (one
+/// legend entry), 2 px wide, dots of 4 px for isolated points.
+fn draw_curve<'a, DB: DrawingBackend + 'a>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    points: &[(f64, f64)],
+    color: RGBColor,
+    bitmap: bool,
+    name: &str,
+) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("drawing: {e:?}");
+    let pieces = stroke_pieces(points, bitmap);
+    chart
+        .draw_series(
+            pieces
+                .iter()
+                .filter(|p| p.len() >= 2)
+                .map(|p| PathElement::new(p.clone(), color.stroke_width(2))),
+        )
+        .map_err(e)?
+        .label(name.to_string())
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+    chart
+        .draw_series(
+            pieces
+                .iter()
+                .filter(|p| p.len() == 1)
+                .map(|p| Circle::new(p[0], 4, color.filled())),
+        )
+        .map_err(e)?;
+    Ok(())
+}
+
+fn draw_chart<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    c: &Chart,
+    bitmap: bool,
+) -> anyhow::Result<()>
 where
     DB::ErrorType: 'static,
 {
@@ -134,17 +199,13 @@ where
             .map_err(e)?;
     }
     for (k, s) in c.series.iter().enumerate() {
-        let color = PALETTE[k % PALETTE.len()];
-        chart
-            .draw_series(LineSeries::new(
-                s.points.iter().cloned(),
-                color.stroke_width(2),
-            ))
-            .map_err(e)?
-            .label(s.name.clone())
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-            });
+        draw_curve(
+            &mut chart,
+            &s.points,
+            PALETTE[k % PALETTE.len()],
+            bitmap,
+            &s.name,
+        )?;
     }
     if c.series.len() > 1 {
         chart
@@ -160,20 +221,87 @@ where
 
 /// Draw a line chart to `path` (PNG or SVG by extension).
 pub fn line_chart(path: &Path, c: &Chart) -> anyhow::Result<()> {
-    with_backend(path, (900, 600), |r| draw_chart(r, c), |r| draw_chart(r, c))
-        .with_context(|| format!("writing {}", path.display()))
+    with_backend(
+        path,
+        (900, 600),
+        |r| draw_chart(r, c, true),
+        |r| draw_chart(r, c, false),
+    )
+    .with_context(|| format!("writing {}", path.display()))
 }
 
-fn draw_chains<DB: DrawingBackend>(
-    root: &DrawingArea<DB, Shift>,
-    rve: &Rve,
-    size: u32,
-) -> anyhow::Result<()>
+/// A round length (1, 2 or 5 × 10^k) at most `target`, for a scale bar.
+pub fn round_length(target: f64) -> f64 {
+    if !(target.is_finite() && target > 0.0) {
+        return 1.0;
+    }
+    let mag = 10f64.powf(target.log10().floor());
+    [1.0, 2.0, 5.0]
+        .iter()
+        .map(|f| f * mag)
+        .rfind(|l| *l <= target)
+        .unwrap_or(mag)
+}
+
+/// A round ring spacing (1, 2, 2.5 or 5 × 10^k) giving two to five rings up
+/// to `max`.
+pub fn ring_step(max: f64) -> f64 {
+    if !(max.is_finite() && max > 0.0) {
+        return 1.0;
+    }
+    let raw = max / 4.0;
+    let mag = 10f64.powf(raw.log10().floor());
+    [1.0, 2.0, 2.5, 5.0, 10.0]
+        .iter()
+        .map(|f| f * mag)
+        .find(|s| *s >= raw)
+        .unwrap_or(10.0 * mag)
+}
+
+/// A round number without trailing zeros (0.2, 50, 2.5e-3 as 0.0025).
+pub fn short_number(v: f64) -> String {
+    let r = (v * 1e9).round() / 1e9;
+    format!("{r}")
+}
+
+/// A force in N, kN or MN with three significant figures.
+pub fn force_label(f: f64) -> String {
+    let (v, unit) = if f.abs() >= 1e6 {
+        (f / 1e6, "MN")
+    } else if f.abs() >= 1e3 {
+        (f / 1e3, "kN")
+    } else {
+        (f, "N")
+    };
+    format!("{} {unit}", tick_label(v, v))
+}
+
+/// Line width (pixels) of a contact force of magnitude `f` in a picture
+/// whose largest force is `fmax`: 1 px plus 6 px at `fmax`.
+pub fn chain_width(f: f64, fmax: f64) -> u32 {
+    (1.0 + 6.0 * (f.abs() / fmax.max(1e-300)).min(1.0)) as u32
+}
+
+/// Pixel layout of [`force_chains`]: canvas, title band, the cell's square
+/// and the key below it.
+const CHAINS_W: u32 = 900;
+const CHAINS_TOP: u32 = 50;
+const CHAINS_CELL: u32 = 840;
+const CHAINS_KEY: u32 = 120;
+
+/// Pixel size of a [`force_chains`] picture.
+pub const fn force_chains_size() -> (u32, u32) {
+    (CHAINS_W, CHAINS_TOP + CHAINS_CELL + CHAINS_KEY)
+}
+
+fn draw_chains<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, rve: &Rve) -> anyhow::Result<()>
 where
     DB::ErrorType: 'static,
 {
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("drawing: {e:?}");
     root.fill(&WHITE).map_err(e)?;
+    let compression = RGBColor(220, 20, 20);
+    let tension = RGBColor(20, 60, 220);
     let h = rve.cell.h;
     // Bounding box of the cell parallelogram.
     let corners = [
@@ -185,14 +313,37 @@ where
     let (xmin, xmax) = range(corners.iter().map(|c| c[0]));
     let (ymin, ymax) = range(corners.iter().map(|c| c[1]));
     let span = (xmax - xmin).max(ymax - ymin);
+    let size = CHAINS_CELL as f64;
+    let (ox, oy) = (((CHAINS_W - CHAINS_CELL) / 2) as f64, CHAINS_TOP as f64);
+    let scale = size / span;
     let px = |x: f64, y: f64| -> (i32, i32) {
-        let s = size as f64 / span;
         (
-            ((x - xmin) * s) as i32,
-            (size as f64 - (y - ymin) * s) as i32,
+            (ox + (x - xmin) * scale) as i32,
+            (oy + size - (y - ymin) * scale) as i32,
         )
     };
-    let scale = size as f64 / span;
+    let active: Vec<usize> = rve
+        .pairs
+        .active()
+        .filter(|&p| rve.pairs.fn_[p] != 0.0)
+        .collect();
+    let n_comp = active.iter().filter(|&&p| rve.pairs.fn_[p] > 0.0).count();
+    let fmax = active
+        .iter()
+        .map(|&p| rve.pairs.fn_[p].abs())
+        .fold(0.0, f64::max)
+        .max(1e-300);
+    root.draw(&Text::new(
+        format!(
+            "force chains: normal contact forces ({} disks; {} contacts in compression, {} in tension)",
+            rve.len(),
+            n_comp,
+            active.len() - n_comp
+        ),
+        (12, 14),
+        ("sans-serif", 20),
+    ))
+    .map_err(e)?;
     // Cell outline.
     let outline: Vec<(i32, i32)> = [corners[0], corners[1], corners[3], corners[2], corners[0]]
         .iter()
@@ -211,44 +362,86 @@ where
         ))
         .map_err(e)?;
     }
-    let fmax = rve
-        .pairs
-        .active()
-        .map(|p| rve.pairs.fn_[p].abs())
-        .fold(0.0, f64::max)
-        .max(1e-300);
-    for p in rve.pairs.active() {
+    for &p in &active {
         let f = rve.pairs.fn_[p];
-        if f == 0.0 {
-            continue;
-        }
         let (l, _) = rve.geometry(p);
         let i = rve.pairs.i[p] as usize;
         let [x, y] = rve.parts.pos[i];
-        let w = (1.0 + 6.0 * f.abs() / fmax) as u32;
-        let color = if f > 0.0 {
-            RGBColor(220, 20, 20)
-        } else {
-            RGBColor(20, 60, 220)
-        };
+        let color = if f > 0.0 { compression } else { tension };
         root.draw(&PathElement::new(
             vec![px(x, y), px(x + l[0], y + l[1])],
-            color.stroke_width(w),
+            color.stroke_width(chain_width(f, fmax)),
         ))
         .map_err(e)?;
     }
+    // Key: colours, line widths, length scale.
+    let font = ("sans-serif", 16);
+    let y0 = (CHAINS_TOP + CHAINS_CELL) as i32 + 28;
+    let mut x = 20;
+    for (color, label) in [(compression, "compression"), (tension, "tension")] {
+        root.draw(&PathElement::new(
+            vec![(x, y0), (x + 40, y0)],
+            color.stroke_width(4),
+        ))
+        .map_err(e)?;
+        root.draw(&Text::new(label, (x + 48, y0 - 9), font))
+            .map_err(e)?;
+        x += 170;
+    }
+    let y1 = y0 + 36;
+    root.draw(&Text::new("line width ∝ |F_n|:", (20, y1 - 9), font))
+        .map_err(e)?;
+    let mut x = 190;
+    for share in [0.25, 0.5, 1.0] {
+        let f = share * fmax;
+        root.draw(&PathElement::new(
+            vec![(x, y1), (x + 40, y1)],
+            BLACK.stroke_width(chain_width(f, fmax)),
+        ))
+        .map_err(e)?;
+        let label = if share == 1.0 {
+            format!("{} (largest)", force_label(f))
+        } else {
+            force_label(f)
+        };
+        root.draw(&Text::new(label, (x + 48, y1 - 9), font))
+            .map_err(e)?;
+        x += 170;
+    }
+    let len = round_length(span / 4.0);
+    let y2 = y1 + 36;
+    let x1 = 20 + (len * scale).round() as i32;
+    root.draw(&PathElement::new(
+        vec![(20, y2), (x1, y2)],
+        BLACK.stroke_width(3),
+    ))
+    .map_err(e)?;
+    for xe in [20, x1] {
+        root.draw(&PathElement::new(
+            vec![(xe, y2 - 6), (xe, y2 + 6)],
+            BLACK.stroke_width(2),
+        ))
+        .map_err(e)?;
+    }
+    root.draw(&Text::new(
+        format!("{} mm", short_number(1e3 * len)),
+        (x1 + 10, y2 - 9),
+        font,
+    ))
+    .map_err(e)?;
     Ok(())
 }
 
 /// Force chains of a cell: a line between disk centres per contact, width
-/// ∝ |F_n|, red in compression, blue in tension, disks as grey outlines.
+/// ∝ |F_n|, red in compression, blue in tension, disks as grey outlines;
+/// a title, a colour legend, a line-width key in force units and a length
+/// scale bar.
 pub fn force_chains(path: &Path, rve: &Rve) -> anyhow::Result<()> {
-    let size = 900;
     with_backend(
         path,
-        (size, size),
-        |r| draw_chains(r, rve, size),
-        |r| draw_chains(r, rve, size),
+        force_chains_size(),
+        |r| draw_chains(r, rve),
+        |r| draw_chains(r, rve),
     )
     .with_context(|| format!("writing {}", path.display()))
 }
@@ -260,6 +453,9 @@ pub fn fourier_density(fabric: &homogenize::Fabric, theta: f64) -> f64 {
     (1.0 + fabric.anisotropy * (2.0 * (theta - fabric.direction)).cos()) / std::f64::consts::PI
 }
 
+/// Pixel size of a [`rose`] picture.
+pub const ROSE_SIZE: (u32, u32) = (700, 760);
+
 fn draw_rose<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     normals: &[[f64; 2]],
@@ -269,38 +465,42 @@ fn draw_rose<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
+    use std::f64::consts::PI;
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("drawing: {e:?}");
     root.fill(&WHITE).map_err(e)?;
     let bins = 18;
     let hist = homogenize::rose(normals, bins);
     let total = normals.len().max(1) as f64;
-    let width = std::f64::consts::PI / bins as f64;
+    let width = PI / bins as f64;
     let dens: Vec<f64> = hist.iter().map(|&c| c as f64 / total / width).collect();
-    let rmax = dens
-        .iter()
-        .cloned()
-        .fold(fourier_density(fabric, fabric.direction), f64::max)
-        .max(1e-12)
-        * 1.1;
-    let (w, h) = root.dim_in_pixel();
-    let c = ((w / 2) as i32, (h / 2) as i32 + 10);
-    let rad = (w.min(h) as f64 * 0.4) / rmax;
+    let fit_ok =
+        !normals.is_empty() && fabric.anisotropy.is_finite() && fabric.direction.is_finite();
+    let top = dens.iter().cloned().fold(
+        if fit_ok {
+            fourier_density(fabric, fabric.direction)
+        } else {
+            0.0
+        },
+        f64::max,
+    );
+    // An empty family still gets a readable frame (isotropic density 1/π).
+    let top = if top > 0.0 { top } else { 1.0 / PI };
+    let step = ring_step(top);
+    let rings = (top / step).ceil().max(1.0) as usize;
+    let rmax = rings as f64 * step;
+    let (w, _) = root.dim_in_pixel();
+    let c = ((w / 2) as i32, 380);
+    let rad = 270.0 / rmax;
     let pt = |r: f64, t: f64| {
         (
-            c.0 + (r * rad * t.cos()) as i32,
-            c.1 - (r * rad * t.sin()) as i32,
+            c.0 + (r * rad * t.cos()).round() as i32,
+            c.1 - (r * rad * t.sin()).round() as i32,
         )
     };
-    root.draw(&Text::new(title.to_string(), (10, 10), ("sans-serif", 20)))
+    root.draw(&Text::new(title.to_string(), (12, 12), ("sans-serif", 22)))
         .map_err(e)?;
-    root.draw(&Circle::new(
-        c,
-        (rmax / 1.1 * rad) as i32,
-        RGBColor(200, 200, 200).stroke_width(1),
-    ))
-    .map_err(e)?;
     for (b, d) in dens.iter().enumerate() {
-        for half in [0.0, std::f64::consts::PI] {
+        for half in [0.0, PI] {
             let t0 = b as f64 * width + half;
             let t1 = t0 + width;
             let poly = vec![c, pt(*d, t0), pt(*d, 0.5 * (t0 + t1)), pt(*d, t1)];
@@ -308,42 +508,99 @@ where
                 .map_err(e)?;
         }
     }
-    let fit: Vec<(i32, i32)> = (0..=360)
-        .map(|k| {
-            let t = k as f64 / 360.0 * 2.0 * std::f64::consts::PI;
-            pt(fourier_density(fabric, t), t)
-        })
-        .collect();
-    root.draw(&PathElement::new(
-        fit,
-        RGBColor(200, 30, 30).stroke_width(2),
-    ))
-    .map_err(e)?;
-    let label = format!(
-        "N = {}, F_a = {:.3}, direction {:.1} deg",
-        normals.len(),
-        fabric.anisotropy,
-        fabric.direction.to_degrees()
-    );
-    root.draw(&Text::new(label, (10, h as i32 - 25), ("sans-serif", 16)))
+    // Spokes every 45° with their angles (counter-clockwise from x), rings
+    // at round densities, both over the bars.
+    let grey = RGBColor(150, 150, 150).mix(0.6);
+    for k in 0..8 {
+        let t = k as f64 * PI / 4.0;
+        root.draw(&PathElement::new(
+            vec![c, pt(rmax, t)],
+            grey.stroke_width(1),
+        ))
         .map_err(e)?;
+        let (lx, ly) = pt(rmax * 1.09, t);
+        let label = format!("{}°", 45 * k);
+        let half = 5 * label.chars().count() as i32;
+        root.draw(&Text::new(label, (lx - half, ly - 8), ("sans-serif", 16)))
+            .map_err(e)?;
+    }
+    for k in 1..=rings {
+        let r = k as f64 * step;
+        root.draw(&Circle::new(
+            c,
+            (r * rad).round() as i32,
+            grey.stroke_width(1),
+        ))
+        .map_err(e)?;
+    }
+    if fit_ok {
+        let fit: Vec<(i32, i32)> = (0..=360)
+            .map(|k| {
+                let t = k as f64 / 360.0 * 2.0 * PI;
+                pt(fourier_density(fabric, t), t)
+            })
+            .collect();
+        root.draw(&PathElement::new(
+            fit,
+            RGBColor(200, 30, 30).stroke_width(2),
+        ))
+        .map_err(e)?;
+    }
+    // Ring values along 22.5°, on a white ground.
+    for k in 1..=rings {
+        let r = k as f64 * step;
+        let label = short_number(r);
+        let (lx, ly) = pt(r, PI / 8.0);
+        let (x0, y0) = (lx + 3, ly - 17);
+        let wl = 8 * label.chars().count() as i32 + 4;
+        root.draw(&Rectangle::new(
+            [(x0 - 2, y0 - 1), (x0 + wl, y0 + 16)],
+            WHITE.mix(0.85).filled(),
+        ))
+        .map_err(e)?;
+        root.draw(&Text::new(label, (x0, y0), ("sans-serif", 14)))
+            .map_err(e)?;
+    }
+    let lines = [
+        format!(
+            "N = {} normals, F_a = {:.3}, major direction {:.1}°",
+            normals.len(),
+            fabric.anisotropy,
+            fabric.direction.to_degrees()
+        ),
+        format!(
+            "radius: density of normals per radian (rings every {}; isotropic = 1/π = 0.318)",
+            short_number(step)
+        ),
+        "bars: 18 sectors of 10° (θ and θ + 180° alike); red: 2nd-order Fourier fit; 0° = x, 90° = y"
+            .to_string(),
+    ];
+    for (k, l) in lines.iter().enumerate() {
+        root.draw(&Text::new(
+            l.clone(),
+            (12, 690 + 22 * k as i32),
+            ("sans-serif", 15),
+        ))
+        .map_err(e)?;
+    }
     Ok(())
 }
 
 /// Rose diagram of contact normals (compressive or tensile family) with the
-/// second-order Fourier fit.
+/// second-order Fourier fit, angle labels every 45° and labelled density
+/// rings.
 pub fn rose(path: &Path, rve: &Rve, compressive: bool) -> anyhow::Result<()> {
     let normals = homogenize::normals(rve, compressive);
     let (fc, ft) = homogenize::fabrics(rve);
     let fabric = if compressive { fc } else { ft };
     let title = if compressive {
-        "compressive contact normals"
+        "compressive contact normals (F_n > 0)"
     } else {
-        "tensile contact normals"
+        "tensile contact normals (F_n < 0)"
     };
     with_backend(
         path,
-        (700, 700),
+        ROSE_SIZE,
         |r| draw_rose(r, &normals, &fabric, title),
         |r| draw_rose(r, &normals, &fabric, title),
     )
@@ -382,8 +639,8 @@ mod tests {
         let rve = crate::commands::bench::reference_cell().unwrap();
         let dir = std::env::temp_dir().join(format!("fe2dem-plot-{}", std::process::id()));
         let files = cell_pictures(&dir, &rve).unwrap();
-        assert_eq!(png_size(&files[0]), (900, 900));
-        assert_eq!(png_size(&files[1]), (700, 700));
+        assert_eq!(png_size(&files[0]), force_chains_size());
+        assert_eq!(png_size(&files[1]), ROSE_SIZE);
         // A picture with 1155 contacts drawn is far from an empty image.
         assert!(std::fs::metadata(&files[0]).unwrap().len() > 20_000);
     }
@@ -409,6 +666,136 @@ mod tests {
         line_chart(&dir.join("c.svg"), &c).unwrap();
         let svg = std::fs::read_to_string(dir.join("c.svg")).unwrap();
         assert!(svg.contains("<svg") && svg.contains("yield"));
+    }
+
+    /// fig18_paths: a curve is never joined across a gap, and in a bitmap
+    /// every segment is its own piece (never one polygon for a whole path).
+    #[test]
+    fn stroke_pieces_never_join_separate_paths() {
+        let nan = f64::NAN;
+        let pts = [
+            (0.0, 0.0),
+            (1.0, 1.0),
+            (2.0, 0.5),
+            (nan, nan),
+            (3.0, 3.0),
+            (4.0, 2.0),
+            (5.0, nan),
+            (6.0, 1.0),
+        ];
+        let svg = stroke_pieces(&pts, false);
+        assert_eq!(
+            svg,
+            vec![
+                vec![(0.0, 0.0), (1.0, 1.0), (2.0, 0.5)],
+                vec![(3.0, 3.0), (4.0, 2.0)],
+                vec![(6.0, 1.0)],
+            ]
+        );
+        let png = stroke_pieces(&pts, true);
+        assert_eq!(
+            png,
+            vec![
+                vec![(0.0, 0.0), (1.0, 1.0)],
+                vec![(1.0, 1.0), (2.0, 0.5)],
+                vec![(3.0, 3.0), (4.0, 2.0)],
+                vec![(6.0, 1.0)],
+            ]
+        );
+        // Every bitmap piece joins two neighbours of the data, never two
+        // points on either side of a gap.
+        for p in &png {
+            if p.len() == 2 {
+                let i = pts.iter().position(|q| *q == p[0]).unwrap();
+                assert_eq!(pts[i + 1], p[1]);
+            }
+        }
+        assert!(stroke_pieces(&[], true).is_empty());
+        assert!(stroke_pieces(&[(nan, 0.0)], true).is_empty());
+    }
+
+    /// fig18_paths drew straight strokes that are in neither the data nor
+    /// the SVG: a wide path filled as one polygon, which crosses itself
+    /// where the path turns back. Draw a path that turns back sharply and
+    /// crosses itself into a bitmap, and require every pixel of its colour
+    /// to lie within 3 px of one of its segments.
+    #[test]
+    fn bitmap_curve_has_no_stray_strokes() {
+        let (w, h) = (400u32, 300u32);
+        // A near-reversal, then a zigzag that crosses itself.
+        let mut pts = vec![(0.05, 0.5), (0.95, 0.5), (0.05, 0.503)];
+        let mut seed = 12345u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 33) as f64) / (1u64 << 31) as f64
+        };
+        for _ in 0..40 {
+            pts.push((0.05 + 0.9 * rnd(), 0.05 + 0.9 * rnd()));
+        }
+        let color = PALETTE[0];
+        let mut buf = vec![255u8; (w * h * 3) as usize];
+        let mut px_pts = Vec::new();
+        {
+            let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+            let mut chart = ChartBuilder::on(&root)
+                .build_cartesian_2d(0.0..1.0, 0.0..1.0)
+                .unwrap();
+            draw_curve(&mut chart, &pts, color, true, "path").unwrap();
+            px_pts.extend(pts.iter().map(|p| chart.backend_coord(p)));
+            root.present().unwrap();
+        }
+        let dist = |x: f64, y: f64, a: (i32, i32), b: (i32, i32)| {
+            let (ax, ay, bx, by) = (a.0 as f64, a.1 as f64, b.0 as f64, b.1 as f64);
+            let (dx, dy) = (bx - ax, by - ay);
+            let l2 = dx * dx + dy * dy;
+            let t = if l2 > 0.0 {
+                (((x - ax) * dx + (y - ay) * dy) / l2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            ((x - ax - t * dx).powi(2) + (y - ay - t * dy).powi(2)).sqrt()
+        };
+        let mut drawn = 0;
+        let mut stray = Vec::new();
+        for y in 0..h {
+            for x in 0..w {
+                let k = ((y * w + x) * 3) as usize;
+                if buf[k..k + 3] != [color.0, color.1, color.2] {
+                    continue;
+                }
+                drawn += 1;
+                let near = px_pts
+                    .windows(2)
+                    .map(|s| dist(x as f64, y as f64, s[0], s[1]))
+                    .fold(f64::INFINITY, f64::min);
+                if near > 3.0 {
+                    stray.push((x, y));
+                }
+            }
+        }
+        assert!(drawn > 2000, "the curve is drawn ({drawn} pixels)");
+        assert!(
+            stray.is_empty(),
+            "{} pixels off the path, e.g. {:?}",
+            stray.len(),
+            &stray[..stray.len().min(5)]
+        );
+    }
+
+    #[test]
+    fn round_numbers_for_keys() {
+        assert_eq!(round_length(0.3 / 4.0), 0.05);
+        assert_eq!(round_length(0.0021), 0.002);
+        assert_eq!(ring_step(0.62), 0.2);
+        assert_eq!(ring_step(1.0 / std::f64::consts::PI), 0.1);
+        assert_eq!(short_number(1e3 * 0.05), "50");
+        assert_eq!(short_number(0.2), "0.2");
+        assert_eq!(force_label(222.3e3), "222 kN");
+        assert_eq!(force_label(55.6), "55.6 N");
+        assert_eq!(chain_width(0.0, 10.0), 1);
+        assert_eq!(chain_width(-10.0, 10.0), 7);
     }
 
     #[test]
@@ -477,7 +864,11 @@ pub fn tick_label(v: f64, span: f64) -> String {
     }
 }
 
-fn draw_panel<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, p: &Panel) -> anyhow::Result<()>
+fn draw_panel<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    p: &Panel,
+    bitmap: bool,
+) -> anyhow::Result<()>
 where
     DB::ErrorType: 'static,
 {
@@ -540,26 +931,13 @@ where
             .map_err(e)?;
     }
     for (k, s) in c.series.iter().enumerate() {
-        let color = PALETTE[k % PALETTE.len()];
-        let pts: Vec<(f64, f64)> = s
-            .points
-            .iter()
-            .copied()
-            .filter(|q| q.0.is_finite() && q.1.is_finite())
-            .collect();
-        let single = pts.len() == 1;
-        chart
-            .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
-            .map_err(e)?
-            .label(s.name.clone())
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-            });
-        if single {
-            chart
-                .draw_series(pts.iter().map(|q| Circle::new(*q, 4, color.filled())))
-                .map_err(e)?;
-        }
+        draw_curve(
+            &mut chart,
+            &s.points,
+            PALETTE[k % PALETTE.len()],
+            bitmap,
+            &s.name,
+        )?;
     }
     for m in &p.markers {
         if !(m.x.is_finite() && m.y.is_finite()) {
@@ -596,6 +974,7 @@ fn draw_panels<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     panels: &[Panel],
     cols: usize,
+    bitmap: bool,
 ) -> anyhow::Result<()>
 where
     DB::ErrorType: 'static,
@@ -606,7 +985,7 @@ where
     let rows = panels.len().div_ceil(cols).max(1);
     let areas = root.split_evenly((rows, cols));
     for (p, a) in panels.iter().zip(areas.iter()) {
-        draw_panel(a, p)?;
+        draw_panel(a, p, bitmap)?;
     }
     Ok(())
 }
@@ -628,8 +1007,8 @@ pub fn panel_chart(path: &Path, panels: &[Panel], cols: usize) -> anyhow::Result
     with_backend(
         path,
         size,
-        |r| draw_panels(r, panels, cols),
-        |r| draw_panels(r, panels, cols),
+        |r| draw_panels(r, panels, cols, true),
+        |r| draw_panels(r, panels, cols, false),
     )
     .with_context(|| format!("writing {}", path.display()))
 }
@@ -846,13 +1225,7 @@ where
     ))
     .map_err(e)?;
     // Length scale bar: a round length near a quarter of the span.
-    let target = span / 4.0;
-    let mag = 10f64.powf(target.log10().floor());
-    let len = [1.0, 2.0, 5.0]
-        .iter()
-        .map(|f| f * mag)
-        .rfind(|l| *l <= target)
-        .unwrap_or(mag);
+    let len = round_length(span / 4.0);
     let y = (MAP_TOP + MAP_PANEL + 5) as i32;
     let x0 = 15;
     let x1 = x0 + (len * scale).round() as i32;

@@ -14,7 +14,10 @@
 //!   allowed), the last point within `tol` of the lowest q of that rise;
 //! - *second peak* (end of stage III) = the global maximum of q after the
 //!   second rise, when q then drops by at least `tol` (softening, stage IV).
-//! - the debonding peak = the step with the most bonds broken.
+//! - the debonding peak = the step with the most bonds broken, when it is
+//!   interior: some later step breaks fewer (a run that ends while the
+//!   count still rises has no peak: its largest count is at the end, and
+//!   the report says so, [`Stages::debond_rising_at_end`]).
 //!
 //! **C* / P*** (`compaction_onset`): the porosity reduction Δφ = φ0 − φ is
 //! fitted by a straight line in p over the initial part of the loading
@@ -33,8 +36,38 @@ pub struct Stages {
     pub second_rise_at: Option<usize>,
     /// Second peak, end of stage III.
     pub second_peak_at: Option<usize>,
-    /// The step with the largest debonding count.
+    /// The debonding peak: the step with the largest debonding count, only
+    /// when a later step breaks fewer bonds (an interior maximum).
     pub debond_peak_at: Option<usize>,
+    /// The step with the largest debonding count, wherever it is (the
+    /// largest burst, also when it is the last step).
+    pub debond_max_at: Option<usize>,
+}
+
+impl Stages {
+    /// Debonding with no interior peak: the largest count is not followed
+    /// by a lower one (the run ended while debonding still rose).
+    pub fn debond_rising_at_end(&self) -> bool {
+        self.debond_max_at.is_some() && self.debond_peak_at.is_none()
+    }
+}
+
+/// The step with the largest debonding count in `n` (the first of equal
+/// ones; none without debonding), and whether it is a peak: some later
+/// step breaks fewer bonds.
+pub fn debond_peak(n: &[f64]) -> (Option<usize>, bool) {
+    let max = n
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| v.is_finite() && **v > 0.0)
+        .fold(None, |b: Option<(usize, f64)>, (i, &v)| match b {
+            Some((_, bv)) if bv >= v => b,
+            _ => Some((i, v)),
+        });
+    match max {
+        Some((i, v)) => (Some(i), n[i + 1..].iter().any(|w| *w < v)),
+        None => (None, false),
+    }
 }
 
 fn slope(x: &[f64], y: &[f64]) -> Option<(f64, f64)> {
@@ -55,16 +88,10 @@ fn slope(x: &[f64], y: &[f64]) -> Option<(f64, f64)> {
 
 /// Detect the stages of q(ε1); `n` is the debonding count per step.
 pub fn detect_stages(eps1: &[f64], q: &[f64], n: &[f64]) -> Stages {
+    let (debond_max_at, interior) = debond_peak(n);
     let mut s = Stages {
-        debond_peak_at: n
-            .iter()
-            .enumerate()
-            .filter(|(_, v)| v.is_finite() && **v > 0.0)
-            .fold(None, |b: Option<(usize, f64)>, (i, &v)| match b {
-                Some((_, bv)) if bv >= v => b,
-                _ => Some((i, v)),
-            })
-            .map(|b| b.0),
+        debond_peak_at: debond_max_at.filter(|_| interior),
+        debond_max_at,
         ..Default::default()
     };
     let m = eps1.len().min(q.len());
@@ -170,4 +197,38 @@ pub fn compaction_onset(p: &[f64], dphi: &[f64], rel: f64) -> Option<usize> {
     };
     let start = *k.last()? + 1;
     (start..m.saturating_sub(2)).find(|&i| excess(i) && excess(i + 1) && excess(i + 2))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The debonding peak is a peak only when a lower step follows it.
+    #[test]
+    fn debonding_peak_only_when_interior() {
+        // Interior: the burst at index 2, fewer after it.
+        assert_eq!(debond_peak(&[0.0, 5.0, 30.0, 10.0, 12.0]), (Some(2), true));
+        // Still rising at the end (the demo to 3 %): the largest count is
+        // the last step's, no peak.
+        assert_eq!(
+            debond_peak(&[0.0, 7.0, 87.0, 29.0, 61.0, 100.0]),
+            (Some(5), false)
+        );
+        // Flat at its largest to the end: no lower step follows, no peak.
+        assert_eq!(debond_peak(&[1.0, 9.0, 9.0]), (Some(1), false));
+        // A later step as large as the first maximum but a lower one between.
+        assert_eq!(debond_peak(&[1.0, 9.0, 3.0, 9.0]), (Some(1), true));
+        // No debonding, or none finite.
+        assert_eq!(debond_peak(&[0.0, 0.0]), (None, false));
+        assert_eq!(debond_peak(&[f64::NAN]), (None, false));
+        assert_eq!(debond_peak(&[]), (None, false));
+        let e: Vec<f64> = (0..6).map(|i| i as f64 * 1e-3).collect();
+        let q: Vec<f64> = (0..6).map(|i| i as f64 * 1e6).collect();
+        let st = detect_stages(&e, &q, &[0.0, 7.0, 87.0, 29.0, 61.0, 100.0]);
+        assert_eq!((st.debond_peak_at, st.debond_max_at), (None, Some(5)));
+        assert!(st.debond_rising_at_end());
+        let st = detect_stages(&e, &q, &[0.0, 7.0, 87.0, 29.0, 61.0, 50.0]);
+        assert_eq!((st.debond_peak_at, st.debond_max_at), (Some(2), Some(2)));
+        assert!(!st.debond_rising_at_end());
+    }
 }

@@ -32,14 +32,21 @@ pub fn mpa(v: f64) -> f64 {
     v / 1e6
 }
 
+/// A curve of the points (x, y) in order; a row with a non-finite value is
+/// a gap in the curve (the drawing does not bridge it: [`plot::stroke_pieces`]).
 fn series(name: &str, x: &[f64], y: &[f64]) -> Series {
     Series {
         name: name.to_string(),
         points: x
             .iter()
             .zip(y)
-            .filter(|(a, b)| a.is_finite() && b.is_finite())
-            .map(|(a, b)| (*a, *b))
+            .map(|(a, b)| {
+                if a.is_finite() && b.is_finite() {
+                    (*a, *b)
+                } else {
+                    (f64::NAN, f64::NAN)
+                }
+            })
             .collect(),
     }
 }

@@ -3,7 +3,10 @@
 //! quantity was not found. Keys:
 //!
 //! - `case`, `table2_case`;
-//! - `stages`: `yield_strain`, `yield_q`, `n_peak_strain`, `n_peak`,
+//! - `stages`: `yield_strain`, `yield_q`, `n_peak_strain`, `n_peak` (null
+//!   when the largest debonding count is not followed by a lower one),
+//!   `n_max_strain`, `n_max` (the largest count, wherever it is),
+//!   `n_rising_at_end` (true when there is debonding but no peak),
 //!   `second_rise_strain`, `second_peak_strain`, `second_peak_q`
 //!   ([`super::analysis::detect_stages`]);
 //! - `p_star` (hydrostatic runs) and `c_star` (the others), with
@@ -53,6 +56,9 @@ pub fn report_json(run: &RunDir, st: &Stages, on: &Onset, tl: &Timeline) -> Valu
             "yield_q": at(st.yield_at, &g.q),
             "n_peak_strain": at(st.debond_peak_at, &g.eps1),
             "n_peak": at(st.debond_peak_at, &g.debonded_step),
+            "n_max_strain": at(st.debond_max_at, &g.eps1),
+            "n_max": at(st.debond_max_at, &g.debonded_step),
+            "n_rising_at_end": st.debond_rising_at_end(),
             "second_rise_strain": at(st.second_rise_at, &g.eps1),
             "second_peak_strain": at(st.second_peak_at, &g.eps1),
             "second_peak_q": at(st.second_peak_at, &g.q),

@@ -256,6 +256,54 @@ fn inside_band(p: [f64; 2], bands: &[Band]) -> bool {
     })
 }
 
+/// The debonding peak in words: its N and ε1 when it is interior; a run
+/// whose largest count is its last step (or not followed by a lower one)
+/// ended while debonding still rose, which is no peak.
+fn debond_words(run: &RunDir, st: &Stages) -> String {
+    let g = &run.global;
+    match (st.debond_peak_at, st.debond_max_at) {
+        (Some(i), _) => format!(
+            "N = {:.0} at ε1 = {:.2} %",
+            g.debonded_step[i],
+            pct(g.eps1[i])
+        ),
+        (None, Some(i)) => {
+            let last = g.len().saturating_sub(1);
+            if i == last {
+                format!(
+                    "none: debonding still rising at the end of the run (ε1 = {:.2} %, N = {:.0} in its last step)",
+                    pct(g.eps1[last]),
+                    g.debonded_step[i]
+                )
+            } else {
+                format!(
+                    "none: debonding still at its largest at the end of the run (ε1 = {:.2} %; N = {:.0} from ε1 = {:.2} %)",
+                    pct(g.eps1[last]),
+                    g.debonded_step[i],
+                    pct(g.eps1[i])
+                )
+            }
+        }
+        (None, None) => "no debonding".into(),
+    }
+}
+
+/// The line under the report's title for a case of Table 2: the paper's
+/// case on its own 14 × 14 mesh, else the case's settings on another mesh
+/// (the demo: "a reduced Case I (4 × 4)").
+fn case_line(case: &str, mesh: Option<(i64, i64)>) -> String {
+    match mesh {
+        Some((14, 14)) | None => format!("The paper's Case {case} (Table 2)."),
+        Some((nx, ny)) if nx * ny < 14 * 14 => format!(
+            "A reduced Case {case} ({nx} × {ny}): Table 2's settings on a coarser mesh than \
+             the paper's 14 × 14, so its numbers are not the paper's."
+        ),
+        Some((nx, ny)) => {
+            format!("Case {case} (Table 2) on a {nx} × {ny} mesh (the paper's is 14 × 14).")
+        }
+    }
+}
+
 /// Headline numbers of a run, as (label, value) rows.
 fn headline(run: &RunDir, st: &Stages, on: (Option<usize>, bool)) -> Vec<(String, String)> {
     let g = &run.global;
@@ -302,7 +350,7 @@ fn headline(run: &RunDir, st: &Stages, on: (Option<usize>, bool)) -> Vec<(String
                 rows.push((
                     "**sub-steps accepted without Newton convergence**".into(),
                     format!(
-                        "{n:.0} in {steps} load steps (newton.accept_unconverged; see run.log)"
+                        "{n:.0} in {steps} load steps (newton.accept_unconverged; see run.log and README, Quick start)"
                     ),
                 ));
             }
@@ -327,16 +375,7 @@ fn headline(run: &RunDir, st: &Stages, on: (Option<usize>, bool)) -> Vec<(String
         })
     };
     rows.push(("yield (first peak of q)".into(), at(st.yield_at)));
-    rows.push((
-        "debonding peak".into(),
-        st.debond_peak_at.map_or("no debonding".into(), |i| {
-            format!(
-                "N = {:.0} at ε1 = {:.2} %",
-                g.debonded_step[i],
-                pct(g.eps1[i])
-            )
-        }),
-    ));
+    rows.push(("debonding peak".into(), debond_words(run, st)));
     rows.push(("second rise (end of plateau)".into(), at(st.second_rise_at)));
     rows.push(("second peak".into(), at(st.second_peak_at)));
     let star = if on.1 { "P*" } else { "C*" };
@@ -415,7 +454,11 @@ fn table2_section(
         (
             "debonding peak ε1 (%)",
             fmt_opt(c.debond_peak_eps1_pct, 1),
-            fmt_opt(st.debond_peak_at.map(|i| pct(g.eps1[i])), 2),
+            if st.debond_rising_at_end() {
+                "– (still rising at the end of the run)".into()
+            } else {
+                fmt_opt(st.debond_peak_at.map(|i| pct(g.eps1[i])), 2)
+            },
         ),
         (
             "C* (MPa)",
@@ -527,7 +570,9 @@ followed by a drop of at least the tolerance before q exceeds it again (else the
 where the tangent stiffness falls below 30 % of the initial one). Second rise (end of the \
 plateau): walking back from the largest q while q keeps rising (dips below a quarter of the \
 tolerance allowed), the last point within the tolerance of the lowest q of that rise. Second peak = \
-the largest q after the second rise when q then drops by the tolerance (softening).\n\
+the largest q after the second rise when q then drops by the tolerance (softening). Debonding \
+peak = the load step with the most bonds broken, when a later step breaks fewer; a run whose \
+largest count is not followed by a lower one ended while debonding still rose and has no peak.\n\
 - **P\\*** (Fig. 9, hydrostatic runs, where q < 5 % of p throughout): the offset knee of \
 `dem::onset`: the elastic compliance is the median of the increment compliances dΔφ/dp over the \
 first third of the curve; P\\* is the p at which the porosity reduction beyond that elastic trend \
@@ -592,7 +637,7 @@ pub fn write_report_with(run_dir: &Path, opts: &ReportOptions) -> anyhow::Result
     let mut md = String::new();
     let _ = writeln!(md, "# Report: {}\n", run.case.name);
     if let Some(c) = &run.case.table2_case {
-        let _ = writeln!(md, "The paper's Case {c} (Table 2).\n");
+        let _ = writeln!(md, "{}\n", case_line(c, run.case.mesh));
     }
     let _ = writeln!(md, "## Headline numbers\n\n| quantity | value |\n|---|---|");
     for (k, v) in headline(&run, &st, on) {
@@ -963,11 +1008,9 @@ pub fn write_report_with(run_dir: &Path, opts: &ReportOptions) -> anyhow::Result
             .and_then(|(h, _)| {
                 let s = h.table.col("step")?;
                 let n = h.table.col("debond_step")?;
-                analysis::detect_stages(&[], &[], &n)
-                    .debond_peak_at
-                    .map(|i| s[i])
+                analysis::debond_peak(&n).0.map(|i| s[i])
             })
-            .or_else(|| st.debond_peak_at.map(|i| g.step[i]));
+            .or_else(|| st.debond_max_at.map(|i| g.step[i]));
         let mut pick: Vec<u32> = match burst {
             Some(b) => {
                 let before = snaps.iter().rev().find(|s| (**s as f64) < b).copied();
@@ -1193,4 +1236,21 @@ pub fn run(
         }
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::case_line;
+
+    #[test]
+    fn case_line_says_reduced_off_the_papers_mesh() {
+        assert_eq!(
+            case_line("I", Some((14, 14))),
+            "The paper's Case I (Table 2)."
+        );
+        let demo = case_line("I", Some((4, 4)));
+        assert!(demo.starts_with("A reduced Case I (4 × 4)"), "{demo}");
+        assert!(!demo.contains("The paper's Case"), "{demo}");
+        assert!(case_line("I", Some((28, 28))).contains("on a 28 × 28 mesh"));
+    }
 }
