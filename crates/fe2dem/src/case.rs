@@ -218,6 +218,15 @@ pub struct NewtonTable {
     /// re-fixed only where the increment has more than doubled). Default
     /// "per_attempt".
     pub step_rule: StepRuleKind,
+    /// `settle_ratio`: when a (sub-)step converges, every cell goes on
+    /// stepping with its shape held until its unbalanced-force ratio is at
+    /// most this (checked every 10 steps), so that the next step starts from
+    /// cells near static equilibrium (`docs/model.md`, "Coupling"). 0 turns
+    /// it off; otherwise in (0, 1).
+    pub settle_ratio: f64,
+    /// `settle_max_steps`: at most this many settling steps per cell and
+    /// converged (sub-)step (default 5000), in [10, 1e7].
+    pub settle_max_steps: u64,
     /// `line_search`: backtrack when a full correction increases ‖R‖ (at
     /// most 2 extra evaluations). Default false.
     pub line_search: bool,
@@ -306,6 +315,8 @@ impl Default for NewtonTable {
             fd_perturbation: 0.1,
             tangent_every: FdEvery::Iteration,
             step_rule: StepRuleKind::PerAttempt,
+            settle_ratio: 0.0,
+            settle_max_steps: 5000,
             line_search: false,
             secant_floor: 0.05,
             secant_base: SecantBase::Affine,
@@ -814,6 +825,10 @@ impl Case {
             steps: match n.step_rule {
                 StepRuleKind::PerIteration => StepRule::PerIteration,
                 StepRuleKind::PerAttempt => StepRule::PerAttempt,
+            },
+            settle: multiscale::Settle {
+                ratio: n.settle_ratio,
+                max_steps: n.settle_max_steps,
             },
         }
     }

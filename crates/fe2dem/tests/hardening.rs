@@ -686,3 +686,25 @@ fn resume_accepts_newton_edits_and_names_other_changes() {
     let log = std::fs::read_to_string(out.join("run.log")).unwrap();
     assert!(log.contains("newton.force_tolerance"), "{log}");
 }
+
+#[test]
+fn settle_keys_out_of_range_are_refused_naming_the_key() {
+    refused_edit(
+        "settle_ratio",
+        &[(
+            "force_tolerance = 1e-3",
+            "force_tolerance = 1e-3\nsettle_ratio = 1.5",
+        )],
+        "",
+        &["newton.settle_ratio", "(0, 1)"],
+    );
+    refused_edit(
+        "settle_steps",
+        &[(
+            "force_tolerance = 1e-3",
+            "force_tolerance = 1e-3\nsettle_ratio = 0.01\nsettle_max_steps = 3",
+        )],
+        "",
+        &["newton.settle_max_steps"],
+    );
+}

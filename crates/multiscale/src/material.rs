@@ -126,6 +126,70 @@ pub enum StepRule {
     PerAttempt,
 }
 
+/// Settling of the committed cells: when a (sub-)step converges, each cell
+/// goes on stepping with its shape held (L = 0) until its unbalanced-force
+/// ratio is at most `ratio`, checked every [`SETTLE_CHUNK`] steps, for at
+/// most `max_steps` steps. The next step then starts from cells near static
+/// equilibrium instead of from a snapshot of their transient
+/// (`docs/model.md`, "Coupling"). `ratio = 0` is off.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Settle {
+    /// Target unbalanced-force ratio; 0 turns settling off.
+    pub ratio: f64,
+    /// Most settling steps per cell and commit.
+    pub max_steps: u64,
+}
+
+/// Off (ratio 0), with the case file's default step limit.
+impl Default for Settle {
+    fn default() -> Self {
+        Self {
+            ratio: 0.0,
+            max_steps: 5000,
+        }
+    }
+}
+
+/// Settling checks the unbalanced ratio every this many DEM steps.
+pub const SETTLE_CHUNK: u64 = 10;
+
+impl Settle {
+    /// Checks the parameters; the reason names the case key.
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        if !(self.ratio.is_finite() && (0.0..1.0).contains(&self.ratio)) {
+            return Err((
+                "settle_ratio",
+                format!("must be 0 (off) or in (0, 1), found {}", self.ratio),
+            ));
+        }
+        if !(SETTLE_CHUNK..=10_000_000).contains(&self.max_steps) {
+            return Err((
+                "settle_max_steps",
+                format!(
+                    "must be in [{SETTLE_CHUNK}, 10000000], found {}",
+                    self.max_steps
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Settles `cell` with its shape held (see [`Settle`]); returns the steps
+/// taken.
+fn settle(cell: &mut Rve, rule: Settle) -> u64 {
+    if rule.ratio <= 0.0 {
+        return 0;
+    }
+    let mut done = 0;
+    while done < rule.max_steps && homogenize::unbalanced_ratio(cell) > rule.ratio {
+        let k = SETTLE_CHUNK.min(rule.max_steps - done);
+        STEPPER.with_borrow_mut(|st| st.run(cell, k));
+        done += k;
+    }
+    done
+}
+
 /// Settings of the cells' evaluation.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct CellOptions {
@@ -133,6 +197,8 @@ pub struct CellOptions {
     pub tangent: CellTangent,
     /// The DEM step count rule.
     pub steps: StepRule,
+    /// Settling of the cells at each commit (default off).
+    pub settle: Settle,
 }
 
 impl CellOptions {
@@ -150,7 +216,7 @@ impl CellOptions {
                     format!("must be in (1e-6, 1], found {perturbation}"),
                 ))
             }
-            _ => Ok(()),
+            _ => self.settle.validate(),
         }
     }
 }
@@ -635,6 +701,21 @@ impl BatchMaterial for DemMaterial {
         self.trial_ready = false;
         self.reset_attempt();
         std::mem::swap(&mut self.trial, &mut self.state.cells);
+        let rule = self.options.settle;
+        if rule.ratio > 0.0 {
+            let settled: u64 = self
+                .state
+                .cells
+                .par_iter_mut()
+                .zip(self.trial_steps.par_iter_mut())
+                .map(|(c, n)| {
+                    let k = settle(c, rule);
+                    *n += k;
+                    k
+                })
+                .sum();
+            self.state.counters.dem_steps += settled;
+        }
         let s = &mut self.state;
         for g in 0..s.cells.len() {
             let grad = self.trial_grad[g];

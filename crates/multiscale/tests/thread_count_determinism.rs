@@ -8,8 +8,8 @@ mod common;
 
 use dem::tangent::SlidingRule;
 use multiscale::{
-    BiaxialConfig, BiaxialRun, CellOptions, CellTangent, GaussianField, Heterogeneity, StepRule,
-    run_biaxial,
+    BiaxialConfig, BiaxialRun, CellOptions, CellTangent, GaussianField, Heterogeneity, Settle,
+    StepRule, run_biaxial,
 };
 
 fn run(threads: usize) -> BiaxialRun {
@@ -86,9 +86,14 @@ fn relaxed_and_fd_tangents_with_the_per_attempt_rule_give_identical_bits() {
             per_iteration: false,
         },
     ] {
+        // Settling on as well: its step count per cell is part of the bits.
         let cells = CellOptions {
             tangent,
             steps: StepRule::PerAttempt,
+            settle: Settle {
+                ratio: 0.01,
+                max_steps: 5000,
+            },
         };
         let a = run_with(1, cells);
         compare(&a, &run_with(2, cells));
