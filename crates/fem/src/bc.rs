@@ -264,6 +264,72 @@ impl LoadStep {
     }
 }
 
+/// Specimen-scale response after a step. **Compression positive**
+/// (geomechanics, as in the CSV outputs).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct GlobalResponse {
+    /// Axial strain ε₁ = (H₀ − H)/H₀, H the mean top y minus the mean bottom y.
+    pub eps1: f64,
+    /// Axial stress σ₁: the reaction on the displacement-controlled edge
+    /// (top for biaxial, bottom for hydrostatic) over its current length.
+    pub sigma1: f64,
+    /// Confining stress σ₃ applied on the sides.
+    pub sigma3: f64,
+    /// Lateral strain ε₃ = (W₀ − W)/W₀, W the mean right x minus the mean
+    /// left x (negative when the specimen bulges).
+    pub eps3: f64,
+    /// Volumetric strain ε_v = (A₀ − A)/A₀ of the specimen area.
+    pub eps_v: f64,
+}
+
+impl LoadStep {
+    /// The specimen's response measured from an assembly's forces (reactions
+    /// R = f_int − f_ext on the supported edges, dof-indexed) and the mesh's
+    /// current geometry: σ₁ from the displacement-controlled edge's reaction
+    /// as [`LoadKind`] says, the strains from the mean edge positions.
+    pub fn global_response(&self, mesh: &Mesh, f_int: &[f64], f_ext: &[f64]) -> GlobalResponse {
+        let b = mesh.boundary();
+        let (x, x0) = (mesh.coordinates(), mesh.reference_coordinates());
+        let mean = |nodes: &[usize], c: &[[f64; 2]], k: usize| {
+            nodes.iter().map(|&n| c[n][k]).sum::<f64>() / nodes.len() as f64
+        };
+        let h = mean(&b.top.nodes, x, 1) - mean(&b.bottom.nodes, x, 1);
+        let h0 = mean(&b.top.nodes, x0, 1) - mean(&b.bottom.nodes, x0, 1);
+        let w = mean(&b.right.nodes, x, 0) - mean(&b.left.nodes, x, 0);
+        let w0 = mean(&b.right.nodes, x0, 0) - mean(&b.left.nodes, x0, 0);
+        let a = mesh.area_of(x);
+        let a0 = mesh.area_of(x0);
+        let reaction_y = |nodes: &[usize]| {
+            nodes
+                .iter()
+                .map(|&n| f_int[2 * n + 1] - f_ext[2 * n + 1])
+                .sum::<f64>()
+        };
+        let length = |nodes: &[usize]| {
+            let (p, q) = (x[nodes[0]], x[nodes[nodes.len() - 1]]);
+            ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2)).sqrt()
+        };
+        let (sigma1, sigma3) = match self.kind {
+            LoadKind::Biaxial(bx) => (
+                -reaction_y(&b.top.nodes) / length(&b.top.nodes),
+                bx.confining_pressure,
+            ),
+            LoadKind::Hydrostatic(hy) => (
+                reaction_y(&b.bottom.nodes) / length(&b.bottom.nodes),
+                hy.pressure_end,
+            ),
+            LoadKind::Custom => (-reaction_y(&b.top.nodes) / length(&b.top.nodes), 0.0),
+        };
+        GlobalResponse {
+            eps1: (h0 - h) / h0,
+            sigma1,
+            sigma3,
+            eps3: (w0 - w) / w0,
+            eps_v: (a0 - a) / a0,
+        }
+    }
+}
+
 /// Fails with the first rigid-body mode that the constrained dofs leave
 /// free: the restrictions of the three modes (1, 0), (0, 1),
 /// (−(y − ȳ), x − x̄)/L to the constrained dofs must be independent

@@ -11,7 +11,7 @@
 //! - [`mod@bench`]: one timed Newton iteration (`fe2dem bench fem`).
 //!
 //! Conventions: tension positive inside the crate (material stresses);
-//! the [`newton::GlobalResponse`] is compression positive, as the outputs.
+//! the [`bc::GlobalResponse`] is compression positive, as the outputs.
 
 pub mod assembly;
 pub mod bc;
@@ -24,13 +24,15 @@ pub mod mesh;
 pub mod newton;
 pub mod quadrature;
 
-pub use bc::{Biaxial, Dirichlet, EdgePressure, Hydrostatic, LoadKind, LoadStep, NodalForces};
+pub use bc::{
+    Biaxial, Dirichlet, EdgePressure, GlobalResponse, Hydrostatic, LoadKind, LoadStep, NodalForces,
+};
 pub use error::{MeshError, NewtonError, RigidMode, StepFailure};
 pub use material::{BatchMaterial, MaterialError, MaterialResponse};
 pub use materials::linear_elastic::LinearElastic;
 pub use mesh::Mesh;
 pub use newton::{
-    Criterion, FemState, GlobalResponse, IterationRecord, NewtonSettings, NoiseProbe, NoiseRow,
-    Solver, StepReport, Tangent,
+    Criterion, FemState, IterationRecord, NewtonSettings, NoiseProbe, NoiseRow, Solver, StepReport,
+    Tangent,
 };
 pub use quadrature::QuadratureRule;

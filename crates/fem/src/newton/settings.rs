@@ -1,0 +1,153 @@
+//! The Newton driver's settings: the convergence criterion, the iteration
+//! and cutting limits, the relaxation and the tangent it assembles.
+
+use serde::{Deserialize, Serialize};
+
+/// Convergence criterion of the Newton iteration.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Criterion {
+    /// ‖δu‖/‖Δu‖ < tol (the original code's test).
+    Displacement {
+        /// Tolerance (1e-2 in the original).
+        tol: f64,
+    },
+    /// ‖R_free‖/max(‖f_int‖, ‖f_ext‖) < tol.
+    Force {
+        /// Tolerance.
+        tol: f64,
+    },
+    /// Both ratios below their tolerances.
+    Both {
+        /// Displacement-ratio tolerance.
+        displacement: f64,
+        /// Force-ratio tolerance.
+        force: f64,
+    },
+    /// One of the ratios below its tolerance: converged in the force sense
+    /// or in the original code's displacement sense. With a tangent much
+    /// stiffer than the material the displacement ratio understates the
+    /// remaining error; the force ratio reached is recorded in every
+    /// [`IterationRecord`] (and the run's global.csv).
+    Either {
+        /// Displacement-ratio tolerance.
+        displacement: f64,
+        /// Force-ratio tolerance.
+        force: f64,
+    },
+}
+
+impl Default for Criterion {
+    /// Equilibrium: ‖R‖/‖f‖ < 1e-2.
+    fn default() -> Self {
+        Criterion::Force { tol: 1e-2 }
+    }
+}
+
+impl Criterion {
+    /// Whether the ratios satisfy the criterion.
+    pub fn met(&self, displacement_ratio: f64, force_ratio: f64) -> bool {
+        match *self {
+            Criterion::Displacement { tol } => displacement_ratio < tol,
+            Criterion::Force { tol } => force_ratio < tol,
+            Criterion::Both {
+                displacement,
+                force,
+            } => displacement_ratio < displacement && force_ratio < force,
+            Criterion::Either {
+                displacement,
+                force,
+            } => displacement_ratio < displacement || force_ratio < force,
+        }
+    }
+}
+
+/// Settings of the Newton driver.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct NewtonSettings {
+    /// Convergence criterion.
+    pub criterion: Criterion,
+    /// Iterations per (sub-)step before it counts as not converged.
+    pub max_iterations: usize,
+    /// Deepest halving: the smallest sub-step is 2^−max_cuts of a step.
+    pub max_cuts: usize,
+    /// Double the sub-step size after each converged sub-step.
+    pub grow_back: bool,
+    /// A force ratio above this (or non-finite) counts as divergence.
+    pub divergence_limit: f64,
+    /// Include the load stiffness of the follower pressure (unsymmetric).
+    /// Without it Newton converges only linearly under pressure.
+    pub load_stiffness: bool,
+    /// Aitken's dynamic relaxation of the corrections (Irons–Tuck form):
+    /// from the second iteration on, Δu += ω_k δu_k with
+    /// ω_k = −ω_{k−1} δu_{k−1}·(δu_k − δu_{k−1}) / |δu_k − δu_{k−1}|²
+    /// (free dofs only), clamped to [0.1, 10]. With a tangent much stiffer
+    /// than the material (the DEM cells' affine tangent after yield) the
+    /// plain iteration contracts by only ~0.9 per step; the relaxation
+    /// extrapolates along the slow mode. Off: plain (quasi-)Newton. The
+    /// displacement ratio of the convergence test is taken on the Newton
+    /// correction before relaxation (ω < 1 must not make a step look
+    /// converged).
+    #[serde(default)]
+    pub aitken: bool,
+    /// Accept the last iterate of a sub-step that did not converge at the
+    /// smallest sub-step size (2^−max_cuts) instead of failing — as the
+    /// original code continues after its iteration limit. Never silent: each
+    /// acceptance is logged as a warning and counted in
+    /// [`StepReport::unconverged`]. Off by default.
+    #[serde(default)]
+    pub accept_unconverged: bool,
+    /// Which tangent the iterations assemble (see [`Tangent`]).
+    #[serde(default)]
+    pub tangent: Tangent,
+    /// Backtracking on the residual, used only when the full correction
+    /// increases the force ratio: Δu ← Δu_prev + α δu with α from a
+    /// quadratic model of ‖R(α)‖² (‖R(0)‖² and its slope −2‖R(0)‖² for a
+    /// Newton direction, ‖R(1)‖²), clamped to [0.1, 0.5]; if that is still
+    /// above ‖R(0)‖, once more with α/2. At most two extra evaluations; the
+    /// last one is kept (the next iteration goes on from it).
+    #[serde(default)]
+    pub line_search: bool,
+}
+
+/// The tangent the Newton iterations assemble.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub enum Tangent {
+    /// The material's own tangent at every iteration (for the DEM cells the
+    /// affine contact-stiffness tangent, as the original code).
+    #[default]
+    Material,
+    /// Per Gauss point Broyden (secant) updates of the tangent within a
+    /// sub-step: after each evaluation, with s = G_k − G_{k−1} and
+    /// y = σ_k − σ_{k−1} (k = 0 the committed state), D ← D + (y − D s) sᵀ/(sᵀs),
+    /// so that D reproduces the material's observed response along the
+    /// direction just probed and keeps its stiffness in the others. Every
+    /// sub-step starts from the committed state's stored tangent. An update is
+    /// skipped where |s| < `min_step`·|G_k| (a small s measures the material's
+    /// noise, not its stiffness), and the stiffness along s is floored at
+    /// `floor` times the material's own along s (a negative or vanishing
+    /// secant of a softening or noisy cell would make K indefinite or
+    /// singular). Needs no extra material evaluations.
+    Secant {
+        /// Floor of sᵀDs/sᵀs as a fraction of the material tangent's.
+        floor: f64,
+        /// Smallest |s|/|G_k| that updates D.
+        min_step: f64,
+    },
+}
+
+impl Default for NewtonSettings {
+    fn default() -> Self {
+        Self {
+            criterion: Criterion::default(),
+            max_iterations: 25,
+            max_cuts: 6,
+            grow_back: true,
+            divergence_limit: 1e6,
+            load_stiffness: true,
+            aitken: false,
+            accept_unconverged: false,
+            tangent: Tangent::Material,
+            line_search: false,
+        }
+    }
+}
