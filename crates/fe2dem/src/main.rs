@@ -1,16 +1,11 @@
-//! The `fe2dem` binary. Exit status: 0 success, 2 bad input, 1 other failure.
+//! The `fe2dem` binary: parses the command line and calls the library.
+//! Exit status: 0 success, 2 bad input, 1 other failure.
 
-mod case;
 mod cli;
-mod commands;
-mod limits;
-mod output;
-mod report;
-mod resume;
-mod run;
 
 use clap::Parser;
 use cli::{Cli, Command};
+use fe2dem::{commands, report, run};
 
 fn main() {
     let cli = Cli::parse();

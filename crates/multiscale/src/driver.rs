@@ -16,13 +16,13 @@
 //! counted from [`DemMaterial::mark_load_step`].
 
 use dem::{BondBreaks, Rve, homogenize};
-use fem::{Biaxial, FemState, LoadStep, Mesh, NewtonSettings, Solver, StepReport};
+use fem::{BatchMaterial, Biaxial, FemState, LoadStep, Mesh, NewtonSettings, Solver, StepReport};
 use nalgebra::Matrix2;
 use serde::{Deserialize, Serialize};
 
 use crate::error::MultiscaleError;
 use crate::heterogeneity::Heterogeneity;
-use crate::material::{CellOptions, DemMaterial, DemState};
+use crate::material::{CellOptions, DebondTotals, DemMaterial, DemState, WorkCounters};
 
 /// Everything that defines a coupled biaxial run (plain data).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -133,17 +133,119 @@ pub struct StepRow {
     pub dem_steps: u64,
 }
 
+/// What the driver asks of a material besides [`BatchMaterial`]: the
+/// bookkeeping behind a [`StepRow`]. The defaults are those of a material
+/// without cells (no porosity, debonding or cell work), such as
+/// [`fem::LinearElastic`] for the elastic check of a set-up.
+pub trait RunMaterial: BatchMaterial {
+    /// Called before each load step (debonding per load step counts from here).
+    fn mark_load_step(&mut self) {}
+    /// The cells' work so far.
+    fn counters(&self) -> WorkCounters {
+        WorkCounters::default()
+    }
+    /// Mean porosity of the cells.
+    fn mean_porosity(&self) -> f64 {
+        0.0
+    }
+    /// Debonding summed over the Gauss points.
+    fn debond_totals(&self) -> DebondTotals {
+        DebondTotals::default()
+    }
+    /// The error for a zero diagonal of the tangent at `node` on `mesh`, with
+    /// what the material knows of its cause; `None`: the solver's own error.
+    fn singular(
+        &self,
+        _mesh: &Mesh,
+        _node: usize,
+        _component: usize,
+        _value: f64,
+    ) -> Option<MultiscaleError> {
+        None
+    }
+}
+
+impl RunMaterial for fem::LinearElastic {}
+
+impl RunMaterial for DemMaterial {
+    fn mark_load_step(&mut self) {
+        DemMaterial::mark_load_step(self);
+    }
+
+    fn counters(&self) -> WorkCounters {
+        DemMaterial::counters(self)
+    }
+
+    fn mean_porosity(&self) -> f64 {
+        DemMaterial::mean_porosity(self)
+    }
+
+    fn debond_totals(&self) -> DebondTotals {
+        DemMaterial::debond_totals(self)
+    }
+
+    /// The cells of the Gauss points around `node`, and the likely cause.
+    fn singular(
+        &self,
+        mesh: &Mesh,
+        node: usize,
+        component: usize,
+        value: f64,
+    ) -> Option<MultiscaleError> {
+        let ge = mesh.gauss_per_element();
+        let gauss_points: Vec<usize> = mesh
+            .elements()
+            .iter()
+            .enumerate()
+            .filter(|(_, nodes)| nodes.contains(&node))
+            .flat_map(|(e, _)| (0..ge).map(move |l| e * ge + l))
+            .collect();
+        let mut notes = Vec::new();
+        for &g in &gauss_points {
+            let cell = self.cell(g);
+            let loaded = (0..cell.pairs.len())
+                .filter(|&p| cell.pairs.state[p] != dem::PairState::Open)
+                .count();
+            let s = dem::homogenize::stress(cell);
+            if loaded == 0 || s.iter().any(|v| !v.is_finite()) {
+                notes.push(format!(
+                    "cell {g} has {loaded} contacts left, stress xx {:.3e} yy {:.3e} Pa",
+                    s[(0, 0)],
+                    s[(1, 1)]
+                ));
+            }
+        }
+        let cause = if notes.is_empty() {
+            "their cells still carry load; the element may have inverted (a strain step too large)"
+                .to_string()
+        } else {
+            format!(
+                "{}; the cells came apart: likely a [material] or [dem] in the case that does not match the packing's stored state (e.g. a different contact modulus), or a strain step too large for the cell",
+                notes.join("; ")
+            )
+        };
+        Some(MultiscaleError::SingularTangent {
+            node,
+            component,
+            value,
+            gauss_points,
+            cause,
+        })
+    }
+}
+
 /// A coupled biaxial run in progress: the FEM solver (with its state), the
-/// DEM material (with its state) and the rows so far. Checkpoint with
-/// `solver.state` ([`FemState`]), `material.state()` ([`DemState`]) and
-/// `rows`; resume with [`BiaxialRun::from_state`].
-pub struct BiaxialRun {
+/// material (the DEM cells, with their state, unless another is named) and
+/// the rows so far. Checkpoint with `solver.state` ([`FemState`]),
+/// `material.state()` ([`DemState`]) and `rows`; resume with
+/// [`BiaxialRun::from_state`].
+pub struct BiaxialRun<M = DemMaterial> {
     /// The run's parameters.
     pub config: BiaxialConfig,
     /// The Newton solver and the FEM state.
     pub solver: Solver,
-    /// The cells.
-    pub material: DemMaterial,
+    /// The material: the cells.
+    pub material: M,
     /// Response after each load step so far.
     pub rows: Vec<StepRow>,
     /// Report of the last load step (convergence table), if any.
@@ -157,7 +259,7 @@ fn newton_err(step: usize) -> impl Fn(fem::NewtonError) -> MultiscaleError {
     move |source| MultiscaleError::Newton { step, source }
 }
 
-impl BiaxialRun {
+impl BiaxialRun<DemMaterial> {
     /// Mesh, heterogeneous strengths and cells for `config`; nothing is
     /// solved yet.
     pub fn new(config: BiaxialConfig, template: &Rve) -> Result<Self, MultiscaleError> {
@@ -168,7 +270,8 @@ impl BiaxialRun {
             template.material.shear_cohesion,
         ];
         let strengths = config.heterogeneity.strengths(&mesh, mean)?;
-        let material = DemMaterial::from_template(template, &strengths);
+        let mut material = DemMaterial::from_template(template, &strengths);
+        material.set_options(config.cells);
         let solver = Solver::new(mesh, config.newton).map_err(newton_err(0))?;
         Ok(Self::assemble(config, solver, material, Vec::new()))
     }
@@ -195,22 +298,39 @@ impl BiaxialRun {
         }
         let step = fem.step;
         let solver = Solver::from_state(fem, config.newton).map_err(newton_err(step))?;
-        Ok(Self::assemble(
-            config,
-            solver,
-            DemMaterial::from_state(dem),
-            rows,
-        ))
+        let mut material = DemMaterial::from_state(dem);
+        material.set_options(config.cells);
+        Ok(Self::assemble(config, solver, material, rows))
     }
 
-    fn assemble(
+    /// Stress of the first cell (compression positive): the specimen starts
+    /// in equilibrium when it is ≈ σ₃ I.
+    pub fn initial_stress(&self) -> Matrix2<f64> {
+        homogenize::stress(self.material.cell(0))
+    }
+
+    /// The cells' evaluation settings.
+    pub fn set_cell_options(&mut self, options: CellOptions) {
+        self.material.set_options(options);
+        self.config.cells = options;
+    }
+}
+
+impl<M: RunMaterial> BiaxialRun<M> {
+    /// The same specimen, loading and Newton settings on another material
+    /// (one response per Gauss point of `mesh`, which is the mesh of
+    /// `config`); `config.cells` and `config.heterogeneity` are not used.
+    pub fn with_material(
         config: BiaxialConfig,
-        solver: Solver,
-        material: DemMaterial,
-        rows: Vec<StepRow>,
-    ) -> Self {
-        let mut material = material;
-        material.set_options(config.cells);
+        mesh: Mesh,
+        material: M,
+    ) -> Result<Self, MultiscaleError> {
+        check_config(&config)?;
+        let solver = Solver::new(mesh, config.newton).map_err(newton_err(0))?;
+        Ok(Self::assemble(config, solver, material, Vec::new()))
+    }
+
+    fn assemble(config: BiaxialConfig, solver: Solver, material: M, rows: Vec<StepRow>) -> Self {
         let b = Biaxial::from_strain_increment(
             solver.mesh(),
             config.confining_pressure,
@@ -235,60 +355,9 @@ impl BiaxialRun {
         }
     }
 
-    /// Stress of the first cell (compression positive): the specimen starts
-    /// in equilibrium when it is ≈ σ₃ I.
-    pub fn initial_stress(&self) -> Matrix2<f64> {
-        homogenize::stress(self.material.cell(0))
-    }
-
     /// Load steps done.
     pub fn steps_done(&self) -> usize {
         self.solver.state.step
-    }
-
-    /// The error of a zero diagonal at `node`: the cells of the Gauss points
-    /// around it, and the likely cause.
-    fn singular(&self, node: usize, component: usize, value: f64) -> MultiscaleError {
-        let mesh = self.solver.mesh();
-        let ge = mesh.gauss_per_element();
-        let gauss_points: Vec<usize> = mesh
-            .elements()
-            .iter()
-            .enumerate()
-            .filter(|(_, nodes)| nodes.contains(&node))
-            .flat_map(|(e, _)| (0..ge).map(move |l| e * ge + l))
-            .collect();
-        let mut notes = Vec::new();
-        for &g in &gauss_points {
-            let cell = self.material.cell(g);
-            let loaded = (0..cell.pairs.len())
-                .filter(|&p| cell.pairs.state[p] != dem::PairState::Open)
-                .count();
-            let s = dem::homogenize::stress(cell);
-            if loaded == 0 || s.iter().any(|v| !v.is_finite()) {
-                notes.push(format!(
-                    "cell {g} has {loaded} contacts left, stress xx {:.3e} yy {:.3e} Pa",
-                    s[(0, 0)],
-                    s[(1, 1)]
-                ));
-            }
-        }
-        let cause = if notes.is_empty() {
-            "their cells still carry load; the element may have inverted (a strain step too large)"
-                .to_string()
-        } else {
-            format!(
-                "{}; the cells came apart: likely a [material] or [dem] in the case that does not match the packing's stored state (e.g. a different contact modulus), or a strain step too large for the cell",
-                notes.join("; ")
-            )
-        };
-        MultiscaleError::SingularTangent {
-            node,
-            component,
-            value,
-            gauss_points,
-            cause,
-        }
     }
 
     /// Whether all `config.steps` are done.
@@ -314,12 +383,6 @@ impl BiaxialRun {
             .map_err(newton_err(step))
     }
 
-    /// The cells' evaluation settings.
-    pub fn set_cell_options(&mut self, options: CellOptions) {
-        self.material.set_options(options);
-        self.config.cells = options;
-    }
-
     /// One load step; appends and returns its row.
     pub fn step(&mut self) -> Result<StepRow, MultiscaleError> {
         let step = self.solver.state.step;
@@ -336,7 +399,17 @@ impl BiaxialRun {
                 node,
                 component,
                 value,
-            }) => return Err(self.singular(node, component, value)),
+            }) => {
+                let mesh = self.solver.mesh();
+                return Err(match self.material.singular(mesh, node, component, value) {
+                    Some(e) => e,
+                    None => newton_err(step)(fem::NewtonError::SingularDof {
+                        node,
+                        component,
+                        value,
+                    }),
+                });
+            }
             Err(e) => return Err(newton_err(step)(e)),
         };
         let after = self.material.counters();

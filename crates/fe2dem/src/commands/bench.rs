@@ -1,28 +1,75 @@
 //! `fe2dem bench …`: headline figure on the last line as `<name>: <number>`.
 
 use super::load_packing;
-use crate::cli::BenchCommand;
-use dem::{Rve, Stepper};
+use crate::assets::reference_cell;
+use clap::Subcommand;
+use dem::Stepper;
 use nalgebra::Matrix2;
 use rayon::prelude::*;
+use std::path::PathBuf;
 use std::time::Instant;
 
-/// The YADE reference type-A cell (691 disks, 1155 bonds) and its material,
-/// built into the binary so that `bench dem` runs anywhere.
-const REFERENCE_XYR: &str = include_str!("../../../dem/tests/data/yade-rve-A/packing.xyr");
-const REFERENCE_MATERIAL: &str = include_str!("../../../dem/tests/data/yade-rve-A/material.toml");
-
-/// The built-in reference cell.
-pub fn reference_cell() -> anyhow::Result<Rve> {
-    let xyr = dem::io::parse_xyr(REFERENCE_XYR, "reference packing.xyr")?;
-    let mat = dem::material::parse_material_toml(REFERENCE_MATERIAL, "reference material.toml")?;
-    Ok(dem::packing::rve_from_xyr(
-        &xyr,
-        mat.material,
-        mat.dem,
-        false,
-        "reference packing.xyr",
-    )?)
+/// `fe2dem bench …`
+#[derive(Debug, Subcommand)]
+pub enum BenchCommand {
+    /// DEM stepping speed of one cell (per thread).
+    Dem {
+        /// Packing (default: the YADE reference type-A cell, built in).
+        #[arg(long)]
+        packing: Option<PathBuf>,
+        /// Material for a `.xyr` packing.
+        #[arg(long)]
+        material: Option<PathBuf>,
+        /// DEM steps per cell.
+        #[arg(long, default_value_t = 20_000)]
+        steps: u64,
+        /// Cells stepped in parallel, one per thread.
+        #[arg(long, default_value_t = 1)]
+        threads: usize,
+    },
+    /// A coupled run: DEM share of the wall time (default: the demo case, a reduced Case I).
+    /// Noise floor of the residual at a run's checkpointed state: Newton
+    /// iterations of the next load step, then ‖R(Δu + ε δu)‖ for each ε.
+    Noise {
+        /// A run folder holding checkpoint.bin.
+        run_dir: PathBuf,
+        /// Newton iterations before probing.
+        #[arg(long, default_value_t = 4)]
+        iterations: usize,
+        /// Comma-separated ε values.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "1e-6,1e-5,1e-4,1e-3,1e-2"
+        )]
+        eps: Vec<f64>,
+        /// Override the DEM step rule: per_iteration or per_attempt.
+        #[arg(long)]
+        step_rule: Option<String>,
+    },
+    /// Cost of the cell tangents against one cell evaluation (the
+    /// reference cell, a 0.1 % axial increment).
+    Tangent {
+        /// Repetitions of each measurement.
+        #[arg(long, default_value_t = 50)]
+        repeats: usize,
+    },
+    Run {
+        /// Case file (default: the built-in demo case).
+        case: Option<PathBuf>,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Load steps to time.
+        #[arg(long, default_value_t = 5)]
+        steps: usize,
+    },
+    /// One Newton iteration on the 28×28 Q8 mesh.
+    Fem {
+        /// Repetitions (the median is reported).
+        #[arg(long, default_value_t = 5)]
+        repeats: usize,
+    },
 }
 
 /// Run a benchmark.

@@ -1,8 +1,71 @@
 //! `fe2dem rve import | export | info` (and dispatch of the lab commands).
 
 use super::{lab, load_packing, print_summary};
-use crate::cli::RveCommand;
+use clap::Subcommand;
 use dem::homogenize;
+use std::path::PathBuf;
+
+/// `fe2dem rve …`
+#[derive(Debug, Subcommand)]
+pub enum RveCommand {
+    /// Import a `.xyr` text packing into a native `.pack`.
+    Import {
+        /// The `.xyr` file.
+        file: PathBuf,
+        /// Material and DEM settings (TOML).
+        #[arg(long)]
+        material: Option<PathBuf>,
+        /// Bond every overlapping pair instead of reading `bond` lines.
+        #[arg(long)]
+        cement: bool,
+        /// The `.pack` to write.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Rewrite `.pack` files in the current format (with a checksum), in place.
+    Upgrade {
+        /// The `.pack` files.
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+    },
+    /// Export a `.pack` as `.xyr` text.
+    Export {
+        /// The `.pack` file.
+        file: PathBuf,
+        /// The `.xyr` to write.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Print particles, contacts, bonds, porosity, coordination, stress.
+    Info {
+        /// A `.pack` or `.xyr` file.
+        file: PathBuf,
+        /// Material for a `.xyr` file.
+        #[arg(long)]
+        material: Option<PathBuf>,
+        /// One JSON object on stdout.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Prepare a dual-porosity cell (paper §2.1.2).
+    Prepare(lab::PrepareArgs),
+    /// Single-cell laboratory tests.
+    #[command(subcommand)]
+    Test(lab::TestCommand),
+    /// A series of drained biaxial tests and the fitted yield envelope.
+    Envelope(lab::EnvelopeArgs),
+    /// Force chains and contact-normal roses (PNG).
+    Plot {
+        /// A `.pack` or `.xyr` file.
+        file: PathBuf,
+        /// Material for a `.xyr` file.
+        #[arg(long)]
+        material: Option<PathBuf>,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
 
 /// Run an `rve` subcommand.
 pub fn run(cmd: RveCommand) -> anyhow::Result<()> {

@@ -1,4 +1,7 @@
-//! Output writers: figures (PNG/SVG).
+//! Output writers: the numeric CSV format, the run's CSV columns, VTU
+//! fields and figures (PNG/SVG).
 
+pub mod csv;
 pub mod plot;
+pub mod schema;
 pub mod vtk;

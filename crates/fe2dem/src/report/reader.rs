@@ -2,97 +2,10 @@
 //! `global.csv`, `gauss/step_NNNN.csv`, `history/gp_G.csv`,
 //! `cells/gp_G_step_NNNN.pack`. Every error names the file (and line).
 
+pub use crate::output::csv::Table;
 use anyhow::Context;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-
-/// A numeric CSV table with a header line.
-#[derive(Debug, Clone)]
-pub struct Table {
-    /// Where it was read from.
-    pub path: PathBuf,
-    /// Column names.
-    pub header: Vec<String>,
-    /// Rows (empty or unparsable-as-number-but-"nan" cells are NaN).
-    pub rows: Vec<Vec<f64>>,
-}
-
-impl Table {
-    /// Read a CSV file; every row must have the header's number of columns.
-    pub fn read(path: &Path) -> anyhow::Result<Table> {
-        let text =
-            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-        Self::parse(&text, path)
-    }
-
-    /// Parse CSV text; `path` names it in errors.
-    pub fn parse(text: &str, path: &Path) -> anyhow::Result<Table> {
-        let mut lines = text
-            .lines()
-            .enumerate()
-            .filter(|(_, l)| !l.trim().is_empty());
-        let Some((_, head)) = lines.next() else {
-            return Err(crate::commands::bad(format!(
-                "{}: empty file (no header line)",
-                path.display()
-            )));
-        };
-        let header: Vec<String> = head.split(',').map(|s| s.trim().to_string()).collect();
-        let mut rows = Vec::new();
-        for (ln, l) in lines {
-            let cells: Vec<&str> = l.split(',').collect();
-            if cells.len() != header.len() {
-                return Err(crate::commands::bad(format!(
-                    "{} line {}: {} values, the header has {} columns",
-                    path.display(),
-                    ln + 1,
-                    cells.len(),
-                    header.len()
-                )));
-            }
-            let mut row = Vec::with_capacity(cells.len());
-            for (c, name) in cells.iter().zip(&header) {
-                let c = c.trim();
-                let v = if c.is_empty() {
-                    f64::NAN
-                } else {
-                    c.parse::<f64>().map_err(|_| {
-                        crate::commands::bad(format!(
-                            "{} line {}: column `{name}`: `{c}` is not a number",
-                            path.display(),
-                            ln + 1
-                        ))
-                    })?
-                };
-                row.push(v);
-            }
-            rows.push(row);
-        }
-        Ok(Table {
-            path: path.to_path_buf(),
-            header,
-            rows,
-        })
-    }
-
-    /// Index of a column.
-    pub fn idx(&self, name: &str) -> Option<usize> {
-        self.header.iter().position(|h| h == name)
-    }
-
-    /// A column, or None if absent.
-    pub fn col(&self, name: &str) -> Option<Vec<f64>> {
-        let i = self.idx(name)?;
-        Some(self.rows.iter().map(|r| r[i]).collect())
-    }
-
-    /// A column that must be there.
-    pub fn req(&self, name: &str) -> anyhow::Result<Vec<f64>> {
-        self.col(name).ok_or_else(|| {
-            crate::commands::bad(format!("{}: no column `{name}`", self.path.display()))
-        })
-    }
-}
 
 /// The global curves (`global.csv`).
 #[derive(Debug, Clone, Default)]
@@ -292,7 +205,7 @@ impl RunDir {
     /// Open a run folder; `global.csv` is required.
     pub fn open(dir: &Path) -> anyhow::Result<RunDir> {
         if !dir.is_dir() {
-            return Err(crate::commands::bad(format!(
+            return Err(crate::error::bad(format!(
                 "{}: not a run folder (no such directory)",
                 dir.display()
             )));
@@ -319,7 +232,7 @@ impl RunDir {
         }
         let gpath = dir.join("global.csv");
         if !gpath.exists() {
-            return Err(crate::commands::bad(format!(
+            return Err(crate::error::bad(format!(
                 "{}: missing (is {} a finished run folder?)",
                 gpath.display(),
                 dir.display()
