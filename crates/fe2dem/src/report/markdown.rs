@@ -109,7 +109,7 @@ pub(super) fn headline(
     if let Some((nx, ny)) = run.case.mesh {
         rows.push(("mesh".into(), format!("{nx} × {ny} Q8")));
     }
-    if g.len() > 0 {
+    if !g.is_empty() {
         rows.push(("final ε1".into(), format!("{:.2} %", pct(g.eps1[last]))));
         rows.push((
             "final ε_v (specimen)".into(),

@@ -60,6 +60,11 @@ impl Global {
         self.step.len()
     }
 
+    /// Whether there are no rows.
+    pub fn is_empty(&self) -> bool {
+        self.step.is_empty()
+    }
+
     /// Row of a load step, if recorded.
     pub fn row_of_step(&self, step: u32) -> Option<usize> {
         self.step.iter().position(|&s| s == step as f64)

@@ -58,13 +58,13 @@ impl StepOutputs<'_> {
         checkpoint_now: bool,
     ) -> anyhow::Result<()> {
         let (out, output) = (self.out, &self.case.output);
-        if step % output.every == 0 || last {
+        if step.is_multiple_of(output.every) || last {
             let outputs = run.material.outputs();
             let (vtu_rel, _) = write_fields(out, run, step, &outputs)?;
             self.pvd.push((eps1, vtu_rel));
             vtk::write_pvd(&out.join("fields.pvd"), &self.pvd).context("writing fields.pvd")?;
         }
-        if step % output.snapshot_every == 0 || last {
+        if step.is_multiple_of(output.snapshot_every) || last {
             for &g in &self.snap_gp {
                 let p = out
                     .join("cells")

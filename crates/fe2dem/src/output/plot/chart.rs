@@ -2,6 +2,7 @@
 
 use super::*;
 
+/// One curve of a line chart.
 #[derive(Debug, Clone)]
 pub struct Series {
     /// Legend label.

@@ -42,8 +42,6 @@ pub fn init_font() {
     });
 }
 
-/// One curve of a line chart.
-
 const PALETTE: [RGBColor; 6] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
