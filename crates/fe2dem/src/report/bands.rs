@@ -295,6 +295,30 @@ fn normal(theta: f64) -> [f64; 2] {
     [-theta.sin(), theta.cos()]
 }
 
+/// Sums z and counts the active points in strips one grid spacing wide
+/// across the direction n (bin b holds n·p in [b h − diag, (b + 1) h − diag)).
+fn bin_across(
+    g: &Grid,
+    active: &[usize],
+    z: &[f64],
+    n: [f64; 2],
+    diag: f64,
+    sum: &mut [f64],
+    cnt: &mut [f64],
+) {
+    sum.fill(0.0);
+    cnt.fill(0.0);
+    for &a in active {
+        let p = g.pos[a];
+        let r = n[0] * p[0] + n[1] * p[1];
+        let b = ((r + diag) / g.h) as usize;
+        if b < sum.len() {
+            sum[b] += z[a];
+            cnt[b] += 1.0;
+        }
+    }
+}
+
 /// Best strip over all allowed angles: (θ rad, ρ centre, score, profile
 /// half-maximum width).
 fn hough(
@@ -329,17 +353,7 @@ fn hough(
         }
         let th = deg.to_radians();
         let n = normal(th);
-        sum.iter_mut().for_each(|v| *v = 0.0);
-        cnt.iter_mut().for_each(|v| *v = 0.0);
-        for &a in active {
-            let p = g.pos[a];
-            let r = n[0] * p[0] + n[1] * p[1];
-            let b = ((r + diag) / g.h) as usize;
-            if b < nb {
-                sum[b] += z[a];
-                cnt[b] += 1.0;
-            }
-        }
+        bin_across(g, active, z, n, diag, &mut sum, &mut cnt);
         let (mut ws, mut wc) = (0.0_f64, 0.0_f64);
         for b in 0..nb {
             ws += sum[b];
@@ -361,17 +375,7 @@ fn hough(
     let (th, rho, score, _) = best?;
     // Cross-band profile at the best angle, one bin per grid spacing.
     let n = normal(th);
-    sum.iter_mut().for_each(|v| *v = 0.0);
-    cnt.iter_mut().for_each(|v| *v = 0.0);
-    for &a in active {
-        let p = g.pos[a];
-        let r = n[0] * p[0] + n[1] * p[1];
-        let b = ((r + diag) / g.h) as usize;
-        if b < nb {
-            sum[b] += z[a];
-            cnt[b] += 1.0;
-        }
-    }
+    bin_across(g, active, z, n, diag, &mut sum, &mut cnt);
     let prof: Vec<f64> = (0..nb).map(|b| sum[b] / cnt[b].max(lref)).collect();
     let zbar = active.iter().map(|&a| z[a]).sum::<f64>() / active.len() as f64;
     let bc = (((rho + diag) / g.h) as usize).min(nb - 1);

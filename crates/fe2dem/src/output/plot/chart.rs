@@ -59,23 +59,9 @@ where
         chart
             .draw_series(LineSeries::new(vec![(*x, y0), (*x, y1)], style))
             .map_err(e)?;
-        chart
-            .draw_series(std::iter::once(Text::new(
-                label.clone(),
-                (*x, y1),
-                ("sans-serif", 13),
-            )))
-            .map_err(e)?;
+        draw_label(&mut chart, label, (*x, y1))?;
     }
-    for (k, s) in c.series.iter().enumerate() {
-        draw_curve(
-            &mut chart,
-            &s.points,
-            PALETTE[k % PALETTE.len()],
-            bitmap,
-            &s.name,
-        )?;
-    }
+    draw_curves(&mut chart, &c.series, bitmap)?;
     if c.series.len() > 1 {
         chart
             .configure_series_labels()

@@ -115,6 +115,48 @@ pub fn stroke_pieces(points: &[(f64, f64)], bitmap: bool) -> Vec<Vec<(f64, f64)>
 
 /// Draw a curve's pieces ([`stroke_pieces`]) on a chart: one series (one
 /// legend entry), 2 px wide, dots of 4 px for isolated points.
+/// Every series of a chart, each in the next palette colour, with its
+/// legend entry.
+fn draw_curves<'a, DB: DrawingBackend + 'a>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    series: &[chart::Series],
+    bitmap: bool,
+) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    for (k, s) in series.iter().enumerate() {
+        draw_curve(
+            chart,
+            &s.points,
+            PALETTE[k % PALETTE.len()],
+            bitmap,
+            &s.name,
+        )?;
+    }
+    Ok(())
+}
+
+/// A 13 px label at a point in data coordinates.
+fn draw_label<'a, DB: DrawingBackend + 'a>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    text: &str,
+    at: (f64, f64),
+) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow::anyhow!("drawing: {e:?}");
+    chart
+        .draw_series(std::iter::once(Text::new(
+            text.to_string(),
+            at,
+            ("sans-serif", 13),
+        )))
+        .map_err(e)?;
+    Ok(())
+}
+
 fn draw_curve<'a, DB: DrawingBackend + 'a>(
     chart: &mut ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
     points: &[(f64, f64)],

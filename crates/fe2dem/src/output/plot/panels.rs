@@ -87,23 +87,9 @@ where
         chart
             .draw_series(DashedLineSeries::new(vec![(x0, *y), (x1, *y)], 6, 4, grey))
             .map_err(e)?;
-        chart
-            .draw_series(std::iter::once(Text::new(
-                label.clone(),
-                (x0, *y),
-                ("sans-serif", 13),
-            )))
-            .map_err(e)?;
+        draw_label(&mut chart, label, (x0, *y))?;
     }
-    for (k, s) in c.series.iter().enumerate() {
-        draw_curve(
-            &mut chart,
-            &s.points,
-            PALETTE[k % PALETTE.len()],
-            bitmap,
-            &s.name,
-        )?;
-    }
+    draw_curves(&mut chart, &c.series, bitmap)?;
     for m in &p.markers {
         if !(m.x.is_finite() && m.y.is_finite()) {
             continue;
