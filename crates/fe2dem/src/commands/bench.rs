@@ -27,7 +27,6 @@ pub enum BenchCommand {
         #[arg(long, default_value_t = 1)]
         threads: usize,
     },
-    /// A coupled run: DEM share of the wall time (default: the demo case, a reduced Case I).
     /// Noise floor of the residual at a run's checkpointed state: Newton
     /// iterations of the next load step, then ‖R(Δu + ε δu)‖ for each ε.
     Noise {
@@ -54,6 +53,7 @@ pub enum BenchCommand {
         #[arg(long, default_value_t = 50)]
         repeats: usize,
     },
+    /// A coupled run: DEM share of the wall time (default: the demo case, a reduced Case I).
     Run {
         /// Case file (default: the built-in demo case).
         case: Option<PathBuf>,

@@ -79,7 +79,7 @@ pub struct RecipeKnobs {
     /// Disks in the cloud, placeholders included (default 800).
     #[arg(long)]
     pub particles: Option<usize>,
-    /// Fraction of placeholder (large) disks (default A 0.02, B 0).
+    /// Fraction of placeholder (large) disks (default A 0.02, B 0.0025).
     #[arg(long)]
     pub large_fraction: Option<f64>,
     /// Radius of the placeholders (m, default 0.015).
