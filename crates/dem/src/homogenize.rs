@@ -21,8 +21,8 @@ pub fn stress(rve: &Rve) -> Matrix2<f64> {
         let (l, _) = rve.geometry(p);
         let d = (l[0] * l[0] + l[1] * l[1]).sqrt();
         let (nx, ny) = (l[0] / d, l[1] / d);
-        let (f_n, f_s) = (rve.pairs.fn_[p], rve.pairs.fs[p]);
-        let f = [f_n * nx - f_s * ny, f_n * ny + f_s * nx];
+        let (fx, fy) = crate::kernel::force_on_j(rve.pairs.fn_[p], rve.pairs.fs[p], nx, ny);
+        let f = [fx, fy];
         for a in 0..2 {
             for b in 0..2 {
                 s[(a, b)] += f[a] * l[b];

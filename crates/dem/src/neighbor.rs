@@ -5,6 +5,8 @@
 
 use crate::cell::PeriodicCell;
 use crate::contacts::{PairState, Pairs, canonical, pair_key};
+use crate::laws::pair_stiffness;
+use crate::material::Material;
 use crate::particles::Particles;
 use nalgebra::{Matrix2, Vector2};
 use serde::{Deserialize, Serialize};
@@ -34,15 +36,6 @@ pub struct SkinTest {
     pub f: [f64; 4],
     /// Squared limit on the non-affine displacement of any disk (m²).
     pub lim2: f64,
-}
-
-/// Pair stiffness parameters needed when a pair enters the list.
-#[derive(Debug, Clone, Copy)]
-pub struct StiffnessParams {
-    /// E_c (Pa): k_n = E_c · 2 r_i r_j / (r_i + r_j).
-    pub contact_modulus: f64,
-    /// ν_c = k_t / k_n.
-    pub stiffness_ratio: f64,
 }
 
 impl Verlet {
@@ -116,7 +109,7 @@ impl Verlet {
         cell: &PeriodicCell,
         parts: &mut Particles,
         pairs: &mut Pairs,
-        stiff: StiffnessParams,
+        material: &Material,
     ) {
         let n = parts.len();
         let hinv = cell.h_inv();
@@ -224,9 +217,8 @@ impl Verlet {
 
         // 4. Merge candidates with the existing contacts.
         let prev = std::mem::take(pairs);
-        let kn_of = |a: u32, b: u32| {
-            let (ra, rb) = (parts.radius[a as usize], parts.radius[b as usize]);
-            stiff.contact_modulus * 2.0 * ra * rb / (ra + rb)
+        let stiffness_of = |a: u32, b: u32| {
+            pair_stiffness(material, parts.radius[a as usize], parts.radius[b as usize])
         };
         let (mut ci, mut oi) = (0usize, 0usize);
         let mut max_cut = 0.0f64;
@@ -237,8 +229,8 @@ impl Verlet {
             } else {
                 (cand[ci].1, cand[ci].2, cand[ci].3)
             };
-            let kn = kn_of(a, b);
-            pairs.push_open(a, b, k, kn, stiff.stiffness_ratio * kn);
+            let (kn, kt) = stiffness_of(a, b);
+            pairs.push_open(a, b, k, kn, kt);
             max_cut = max_cut.max(parts.radius[a as usize] + parts.radius[b as usize] + self.skin);
             let p = pairs.len() - 1;
             if take_old {

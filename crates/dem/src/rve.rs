@@ -13,9 +13,11 @@
 
 use crate::cell::PeriodicCell;
 use crate::contacts::{BondBreaks, PairState, Pairs};
-use crate::kernel::{self, Block, Body};
+use crate::kernel::integrate::{self, Motion};
+use crate::kernel::{self, Block, Body, Simd};
+use crate::laws::{ByMaterial, ContactLaw, LawChoice, LawPass, pair_stiffness};
 use crate::material::{DemSettings, Material};
-use crate::neighbor::{StiffnessParams, Verlet};
+use crate::neighbor::Verlet;
 use crate::particles::Particles;
 use nalgebra::Matrix2;
 use serde::{Deserialize, Serialize};
@@ -87,7 +89,7 @@ impl Rve {
         let mut best = f64::INFINITY;
         for i in 0..self.parts.len() {
             let r = self.parts.radius[i];
-            let kn = self.material.contact_modulus * 2.0 * r * rmax / (r + rmax);
+            let kn = pair_stiffness(&self.material, r, rmax).0;
             best = best.min((self.parts.mass[i] / kn).sqrt());
         }
         self.dem.dt_safety * best
@@ -110,8 +112,7 @@ impl Rve {
                 self.parts.radius[self.pairs.i[p] as usize],
                 self.parts.radius[self.pairs.j[p] as usize],
             );
-            let kn = material.contact_modulus * 2.0 * ri * rj / (ri + rj);
-            let kt = material.stiffness_ratio * kn;
+            let (kn, kt) = pair_stiffness(&material, ri, rj);
             let (kn0, kt0) = (self.pairs.kn[p], self.pairs.kt[p]);
             if kn != kn0 {
                 self.pairs.fn_[p] = if kn0 != 0.0 {
@@ -133,20 +134,12 @@ impl Rve {
         self.dt = self.auto_dt();
     }
 
-    fn stiffness(&self) -> StiffnessParams {
-        StiffnessParams {
-            contact_modulus: self.material.contact_modulus,
-            stiffness_ratio: self.material.stiffness_ratio,
-        }
-    }
-
     /// Rebuild the pair list now and turn every overlapping open pair into a
     /// frictional contact with zero shear force (used on import and before
     /// cementation).
     pub fn detect_contacts(&mut self) {
-        let stiff = self.stiffness();
         self.verlet
-            .build(&self.cell, &mut self.parts, &mut self.pairs, stiff);
+            .build(&self.cell, &mut self.parts, &mut self.pairs, &self.material);
         for p in 0..self.pairs.len() {
             if self.pairs.state[p] == PairState::Open && self.geometry(p).1 > 0.0 {
                 self.pairs.state[p] = PairState::Frictional;
@@ -218,9 +211,8 @@ impl Rve {
             .position(|p| self.pairs.key(p) > key)
             .unwrap_or(self.pairs.len());
         let (ri, rj) = (self.parts.radius[i as usize], self.parts.radius[j as usize]);
-        let kn = self.material.contact_modulus * 2.0 * ri * rj / (ri + rj);
-        self.pairs
-            .insert_open(at, i, j, k, kn, self.material.stiffness_ratio * kn);
+        let (kn, kt) = pair_stiffness(&self.material, ri, rj);
+        self.pairs.insert_open(at, i, j, k, kn, kt);
         at
     }
 
@@ -448,7 +440,7 @@ impl Rve {
     /// H ← (I + ∇Δu) H) with no dynamics; contact forces are then refreshed
     /// by one force pass with the matching relative displacements. Used to
     /// verify the tangent by finite differences.
-    pub fn affine_move(&mut self, grad_du: &Matrix2<f64>, stepper: &mut Stepper) {
+    pub fn affine_move<C: LawChoice>(&mut self, grad_du: &Matrix2<f64>, stepper: &mut Stepper<C>) {
         let f = Matrix2::identity() + grad_du;
         let dt = self.dt;
         for x in &mut self.parts.pos {
@@ -485,12 +477,16 @@ pub struct StageTimes {
 
 /// Scratch for stepping cells: packed kinematics, force and torque
 /// accumulators, timers. Holds no state of any cell; one per thread.
+///
+/// The force pass is monomorphised for the contact law that `C` picks:
+/// [`ByMaterial`] (the default) picks the law of each cell's material once
+/// per force pass; a [`ContactLaw`] type runs that law for every cell.
 #[derive(Debug)]
-pub struct Stepper {
+pub struct Stepper<C: LawChoice = ByMaterial> {
     body: Vec<Body>,
     block: Box<Block>,
-    /// AVX2 compute phase (detected at construction).
-    avx2: bool,
+    /// The kernels in use (detected at construction).
+    simd: Simd,
     /// Force (x, y) and torque per disk.
     acc: Vec<[f64; 4]>,
     /// `acc` is all zeros (left so by the AVX2 integration), so the next
@@ -500,6 +496,7 @@ pub struct Stepper {
     pub timing: bool,
     /// Accumulated stage timings.
     pub times: StageTimes,
+    law: std::marker::PhantomData<C>,
 }
 
 impl Default for Stepper {
@@ -509,24 +506,87 @@ impl Default for Stepper {
 }
 
 impl Stepper {
-    /// A stepper with empty scratch.
+    /// A stepper with empty scratch, for the law of each cell's material.
     pub fn new() -> Self {
+        Self::with_law()
+    }
+
+    /// Resultant force on every disk from the contact forces stored now
+    /// (normals from the current positions). Used for the unbalanced ratio.
+    pub fn resultants(rve: &Rve) -> Vec<[f64; 2]> {
+        let mut f = vec![[0.0; 2]; rve.len()];
+        for p in rve.pairs.active() {
+            let (l, _) = rve.geometry(p);
+            let d = (l[0] * l[0] + l[1] * l[1]).sqrt();
+            let (nx, ny) = (l[0] / d, l[1] / d);
+            let (fx, fy) = kernel::force_on_j(rve.pairs.fn_[p], rve.pairs.fs[p], nx, ny);
+            let (i, j) = (rve.pairs.i[p] as usize, rve.pairs.j[p] as usize);
+            f[j][0] += fx;
+            f[j][1] += fy;
+            f[i][0] -= fx;
+            f[i][1] -= fy;
+        }
+        f
+    }
+}
+
+/// The force pass of [`Stepper`], run with the law its choice picks.
+struct ForcePass<'a> {
+    block: &'a mut Block,
+    body: &'a [Body],
+    acc: &'a mut [[f64; 4]],
+    pairs: kernel::PairsMut<'a>,
+    h: [f64; 4],
+    consts: kernel::Consts,
+    simd: Simd,
+}
+
+impl LawPass<(u64, u64)> for ForcePass<'_> {
+    fn run<W: ContactLaw>(self, law: &W) -> (u64, u64) {
+        kernel::force_pass(
+            law,
+            self.block,
+            self.body,
+            self.acc,
+            self.pairs,
+            self.h,
+            &self.consts,
+            self.simd,
+        )
+    }
+}
+
+impl<C: LawChoice> Stepper<C> {
+    /// A stepper with empty scratch for the law choice `C`.
+    pub fn with_law() -> Self {
         Self {
             body: Vec::new(),
             block: Box::default(),
-            avx2: kernel::has_avx2(),
+            simd: Simd::best(),
             acc: Vec::new(),
             acc_zero: false,
             timing: false,
             times: StageTimes::default(),
+            law: std::marker::PhantomData,
         }
     }
 
-    /// Use (or not) the AVX2 compute phase; results are identical either way.
+    /// Use (or not) the SIMD kernels (the best the CPU runs); results are
+    /// identical either way.
     pub fn set_simd(&mut self, on: bool) {
-        self.avx2 = on && kernel::has_avx2();
+        self.simd = if on { Simd::best() } else { Simd::Off };
     }
 
+    /// Use the kernels `simd` (or the best the CPU runs below them);
+    /// results are identical whichever run.
+    pub fn set_kernels(&mut self, simd: Simd) {
+        self.simd = simd.supported();
+    }
+
+    /// The kernels in use.
+    pub fn kernels(&self) -> Simd {
+        self.simd
+    }
     /// One DEM step of `rve`.
     pub fn step(&mut self, rve: &mut Rve) {
         self.run(rve, 1);
@@ -550,9 +610,8 @@ impl Stepper {
             });
             if rebuild {
                 self.unpack(rve);
-                let stiff = rve.stiffness();
                 rve.verlet
-                    .build(&rve.cell, &mut rve.parts, &mut rve.pairs, stiff);
+                    .build(&rve.cell, &mut rve.parts, &mut rve.pairs, &rve.material);
                 self.pack(rve);
             }
             let t1 = self.timing.then(Instant::now);
@@ -632,53 +691,53 @@ impl Stepper {
         self.acc_zero = false;
         let h = rve.cell.h;
         let lg = rve.cell.vel_grad;
-        let consts = kernel::Consts {
-            l: [lg[(0, 0)], lg[(0, 1)], lg[(1, 0)], lg[(1, 1)]],
-            spin: rve.cell.spin(),
-            dt: rve.dt,
-            tan_phi: rve.material.tan_phi(),
-        };
         let pairs = &mut rve.pairs;
-        let view = kernel::PairsMut {
-            i: &pairs.i,
-            j: &pairs.j,
-            k: &pairs.k,
-            kn: &pairs.kn,
-            kt: &pairs.kt,
-            an: &pairs.an,
-            at: &pairs.at,
-            state: &mut pairs.state,
-            fnv: &mut pairs.fn_,
-            fsv: &mut pairs.fs,
+        let pass = ForcePass {
+            block: &mut self.block,
+            body: &self.body,
+            acc: &mut self.acc,
+            pairs: kernel::PairsMut {
+                i: &pairs.i,
+                j: &pairs.j,
+                k: &pairs.k,
+                kn: &pairs.kn,
+                kt: &pairs.kt,
+                an: &pairs.an,
+                at: &pairs.at,
+                state: &mut pairs.state,
+                fnv: &mut pairs.fn_,
+                fsv: &mut pairs.fs,
+            },
+            h: [h[(0, 0)], h[(0, 1)], h[(1, 0)], h[(1, 1)]],
+            consts: kernel::Consts {
+                l: [lg[(0, 0)], lg[(0, 1)], lg[(1, 0)], lg[(1, 1)]],
+                spin: rve.cell.spin(),
+                dt: rve.dt,
+            },
+            simd: self.simd,
         };
-        let (tension, shear) = kernel::force_pass(
-            &mut self.block,
-            &self.body,
-            &mut self.acc,
-            view,
-            [h[(0, 0)], h[(0, 1)], h[(1, 0)], h[(1, 1)]],
-            &consts,
-            self.avx2,
-        );
+        let (tension, shear) = C::with_law(&rve.material, pass);
         rve.breaks.tension += tension;
         rve.breaks.shear += shear;
     }
 
     /// Central-difference integration with Cundall's local non-viscous
-    /// damping on the fluctuating motion, per component:
-    /// a ← a (1 − α sign(a (v + a dt/2))) (YADE's form), then the cell.
-    /// The AVX2 path also makes the disk part of the next step's Verlet
-    /// skin test on the new positions and returns its verdict (`None`:
-    /// the caller tests).
+    /// damping on the fluctuating motion ([`crate::kernel::integrate`]),
+    /// then the cell. The AVX2 path also makes the disk part of the next
+    /// step's Verlet skin test on the new positions and returns its verdict
+    /// (`None`: the caller tests).
     fn integrate(&mut self, rve: &mut Rve) -> Option<bool> {
         let dt = rve.dt;
-        let alpha = rve.dem.damping;
         let lg = rve.cell.vel_grad;
-        let spin = rve.cell.spin();
-        let (l00, l01, l10, l11) = (lg[(0, 0)], lg[(0, 1)], lg[(1, 0)], lg[(1, 1)]);
+        let motion = Motion {
+            dt,
+            alpha: rve.dem.damping,
+            l: [lg[(0, 0)], lg[(0, 1)], lg[(1, 0)], lg[(1, 1)]],
+            spin: rve.cell.spin(),
+        };
         let n = self.body.len();
         #[cfg(target_arch = "x86_64")]
-        if self.avx2 {
+        if self.simd != Simd::Off {
             // The cell first (the disks' update reads L, not H), so that the
             // skin test sees the cell of the next step.
             rve.cell.advance(dt);
@@ -687,14 +746,8 @@ impl Stepper {
                 Some(t) if rve.verlet.pos_ref.len() == n => Some((t.f, &rve.verlet.pos_ref[..])),
                 _ => None,
             };
-            let motion = kernel::Motion {
-                dt,
-                alpha,
-                l: [l00, l01, l10, l11],
-                spin,
-            };
             let checked = reference.is_some();
-            let max2 = kernel::integrate_avx2(
+            let max2 = integrate::avx2(
                 &mut self.body,
                 &mut self.acc,
                 &mut rve.parts.rot,
@@ -707,54 +760,8 @@ impl Stepper {
                 _ => true,
             });
         }
-        // 1 − α sign(s) for s > 0, s < 0 (bitwise what the formula gives).
-        let (f_pos, f_neg) = (1.0 - alpha, 1.0 + alpha);
-        let damp = |a: f64, v: f64| -> f64 {
-            let s = a * (v + 0.5 * dt * a);
-            let f = if s > 0.0 {
-                f_pos
-            } else if s < 0.0 {
-                f_neg
-            } else {
-                1.0
-            };
-            a * f
-        };
-        let rot = &mut rve.parts.rot[..n];
-        let acc = &self.acc[..n];
-        for (i, b) in self.body.iter_mut().enumerate() {
-            let ax = damp(acc[i][0] * b.inv_m, b.vx);
-            let ay = damp(acc[i][1] * b.inv_m, b.vy);
-            let aw = damp(acc[i][2] * b.inv_i, b.w);
-            b.vx += ax * dt;
-            b.vy += ay * dt;
-            b.w += aw * dt;
-            let (x, y) = (b.x, b.y);
-            b.x = x + (l00 * x + l01 * y + b.vx) * dt;
-            b.y = y + (l10 * x + l11 * y + b.vy) * dt;
-            rot[i] += (b.w + spin) * dt;
-        }
+        integrate::portable(&mut self.body, &self.acc, &mut rve.parts.rot, &motion);
         rve.cell.advance(dt);
         None
-    }
-
-    /// Resultant force on every disk from the contact forces stored now
-    /// (normals from the current positions). Used for the unbalanced ratio.
-    pub fn resultants(rve: &Rve) -> Vec<[f64; 2]> {
-        let mut f = vec![[0.0; 2]; rve.len()];
-        for p in rve.pairs.active() {
-            let (l, _) = rve.geometry(p);
-            let d = (l[0] * l[0] + l[1] * l[1]).sqrt();
-            let (nx, ny) = (l[0] / d, l[1] / d);
-            let (f_n, f_s) = (rve.pairs.fn_[p], rve.pairs.fs[p]);
-            let fx = f_n * nx - f_s * ny;
-            let fy = f_n * ny + f_s * nx;
-            let (i, j) = (rve.pairs.i[p] as usize, rve.pairs.j[p] as usize);
-            f[j][0] += fx;
-            f[j][1] += fy;
-            f[i][0] -= fx;
-            f[i][1] -= fy;
-        }
-        f
     }
 }

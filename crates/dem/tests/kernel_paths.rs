@@ -1,5 +1,6 @@
-//! The force pass and the integration have a portable path and an AVX2
-//! path (chosen at run time); both must give the same bits, and both must
+//! The force pass and the integration have a portable path, an AVX2 path
+//! and an AVX-512 force pass (chosen at run time); all must give the same
+//! bits, and all must
 //! keep giving the bits the step gave before the kernels were tuned for
 //! speed (the golden fingerprints below were taken with the code of
 //! `main` at 2125dcd, before the `dem-speed` work).
@@ -12,6 +13,7 @@
 mod common;
 
 use common::load_reference;
+use dem::kernel::Simd;
 use dem::{PairState, Rve, Stepper};
 use nalgebra::Matrix2;
 
@@ -49,20 +51,20 @@ fn fingerprint(rve: &Rve) -> u64 {
     h
 }
 
-fn compressed(steps: u64, simd: bool) -> Rve {
+fn compressed(steps: u64, simd: Simd) -> Rve {
     let mut rve = load_reference();
     rve.cell.vel_grad = Matrix2::new(0.0, 0.0, 0.0, -1.0);
     let mut st = Stepper::new();
-    st.set_simd(simd);
+    st.set_kernels(simd);
     st.run(&mut rve, steps);
     rve
 }
 
-fn sheared(steps: u64, simd: bool) -> Rve {
+fn sheared(steps: u64, simd: Simd) -> Rve {
     let mut rve = load_reference();
     rve.cell.vel_grad = Matrix2::new(1.0, 3.0, -1.5, -2.0);
     let mut st = Stepper::new();
-    st.set_simd(simd);
+    st.set_kernels(simd);
     // In pieces, so that packing and unpacking between runs is exercised.
     for _ in 0..4 {
         st.run(&mut rve, steps / 4);
@@ -75,10 +77,24 @@ fn simd_and_portable_paths_give_identical_bits() {
     for (what, a, b) in [
         (
             "compressed",
-            compressed(10_000, true),
-            compressed(10_000, false),
+            compressed(10_000, Simd::Avx2),
+            compressed(10_000, Simd::Off),
         ),
-        ("sheared", sheared(6_000, true), sheared(6_000, false)),
+        (
+            "sheared",
+            sheared(6_000, Simd::Avx2),
+            sheared(6_000, Simd::Off),
+        ),
+        (
+            "compressed",
+            compressed(10_000, Simd::Avx512),
+            compressed(10_000, Simd::Off),
+        ),
+        (
+            "sheared",
+            sheared(6_000, Simd::Avx512),
+            sheared(6_000, Simd::Off),
+        ),
     ] {
         assert!(a.breaks.total() > 0, "{what}: bonds broke");
         assert!(
@@ -94,7 +110,7 @@ fn simd_and_portable_paths_give_identical_bits() {
 /// code gave before the tuning (both paths).
 #[test]
 fn tuned_kernels_keep_the_golden_bits() {
-    for simd in [true, false] {
+    for simd in [Simd::Off, Simd::Avx2, Simd::Avx512] {
         let a = compressed(10_000, simd);
         let b = sheared(6_000, simd);
         println!(
@@ -102,12 +118,8 @@ fn tuned_kernels_keep_the_golden_bits() {
             fingerprint(&a),
             fingerprint(&b)
         );
-        assert_eq!(
-            fingerprint(&a),
-            GOLDEN_COMPRESSED,
-            "compressed, simd {simd}"
-        );
-        assert_eq!(fingerprint(&b), GOLDEN_SHEARED, "sheared, simd {simd}");
+        assert_eq!(fingerprint(&a), GOLDEN_COMPRESSED, "compressed, {simd:?}");
+        assert_eq!(fingerprint(&b), GOLDEN_SHEARED, "sheared, {simd:?}");
     }
 }
 

@@ -273,7 +273,7 @@ fn contact_rules_follow_the_law() {
     let mut fs = 0.0;
     let update = |dut: f64, state: &mut PairState, fs: &mut f64| {
         law.update(
-            Kinematics { delta, dut },
+            &Kinematics::new(delta, dut),
             PairForce {
                 kn,
                 kt,

@@ -11,8 +11,10 @@
 //!   |F_t| ≤ F_n tan φ, sliding at the limit. A frictional contact in tension
 //!   (a shear break with δ < 0) is removed at once.
 
-use super::{ContactLaw, Event, Kinematics, PairForce};
+use super::{ContactLaw, Event, Kinematics, LaneKin, LanePair, LawOut, PairForce};
 use crate::contacts::PairState;
+use crate::kernel::lane::{Lane, Mask};
+use crate::material::Material;
 
 /// Bonded linear law with Coulomb friction.
 #[derive(Debug, Clone, Copy)]
@@ -22,8 +24,43 @@ pub struct BondedLinear {
 }
 
 impl ContactLaw for BondedLinear {
+    fn new(material: &Material) -> Self {
+        BondedLinear {
+            tan_phi: material.tan_phi(),
+        }
+    }
+
+    /// The intact bond that holds and the frictional contact that stays:
+    /// F_n = k_n δ, F_s* = F_s − k_t Δu_t; a bond keeps F_s*, a frictional
+    /// contact F_s* clamped to ±F_n tan φ. Rare: a bond with −F_n > a_n or
+    /// |F_s*| > max(a_t + F_n tan φ, 0) (it breaks), a frictional contact
+    /// with δ ≤ 0 (it goes), a NaN.
     #[inline(always)]
-    fn update(&self, kin: Kinematics, pair: PairForce<'_>) -> (f64, Event) {
+    fn lanes<L: Lane>(&self, kin: &LaneKin<L>, p: &LanePair<L>) -> LawOut<L> {
+        let tan_phi = L::splat(self.tan_phi);
+        let zero = L::splat(0.0);
+        let f_n = p.kn.mul(kin.delta);
+        let trial = p.fs0.sub(p.kt.mul(kin.dut));
+        let fmax = f_n.mul(tan_phi);
+        // The clamp as x86 min/max: it agrees with the scalar law's
+        // `trial.min(fmax).max(-fmax)` unless an operand is NaN, and such a
+        // lane is rare (`nan`; a NaN limit fails `bond_ok`).
+        let fric = fmax.neg().max(fmax.min(trial));
+        let limit = zero.max(p.at.add(f_n.mul(tan_phi)));
+        let nan = trial.unord(fmax);
+        // The law's break tests negated: −F_n ≤ a_n and |F_s*| ≤ limit.
+        let bond_ok = f_n.neg().le(p.an).and(trial.abs().le(limit));
+        let gone = kin.delta.le(zero);
+        let rare = bond_ok.andnot(p.bonded).or(p.frictional.and(gone)).or(nan);
+        LawOut {
+            f_n,
+            f_s: L::select(p.bonded, trial, fric),
+            rare,
+        }
+    }
+
+    #[inline(always)]
+    fn update(&self, kin: &Kinematics, pair: PairForce<'_>) -> (f64, Event) {
         let PairForce {
             kn,
             kt,
@@ -81,7 +118,7 @@ mod tests {
 
     fn run(state: &mut PairState, fs: &mut f64, delta: f64, dut: f64) -> (f64, Event) {
         BondedLinear { tan_phi: 0.5 }.update(
-            Kinematics { delta, dut },
+            &Kinematics::new(delta, dut),
             PairForce {
                 kn: 100.0,
                 kt: 80.0,

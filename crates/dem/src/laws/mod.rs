@@ -1,22 +1,28 @@
-//! Contact laws, one file per law. A law reads the kinematics of one contact
-//! and updates that contact's force state; the step loop is generic over the
-//! law (monomorphised, no run-time dispatch in the inner loop).
+//! Contact laws, one file per law (`docs/model.md`, "Contact law"). A law
+//! is two functions over the kinematics the kernel computes once per pair:
+//!
+//! - [`ContactLaw::lanes`], the common case, branch-free and generic over
+//!   [`Lane`] so that one body of code serves one pair (`f64`) and four or
+//!   eight pairs (AVX2, AVX-512) with the same bits; it flags the pairs it
+//!   does not cover as rare;
+//! - [`ContactLaw::update`], the scalar law of one pair, which the kernel
+//!   runs for the rare pairs (a bond that breaks, a contact that goes).
+//!
+//! The step loop is generic over the law (monomorphised, no run-time
+//! dispatch in the inner loop); [`LawChoice`] picks the law once per force
+//! pass.
 
 pub mod bonded_linear;
 
 pub use bonded_linear::BondedLinear;
 
 use crate::contacts::PairState;
+use crate::kernel::lane::Lane;
+use crate::material::Material;
 
-/// Kinematics of one touching pair in the current step (read-only input of a law).
-#[derive(Debug, Clone, Copy)]
-pub struct Kinematics {
-    /// Overlap δ = r_i + r_j − |l| (m), positive in compression.
-    pub delta: f64,
-    /// Relative tangential displacement of j with respect to i at the contact
-    /// point over this step, along t (m), both rotations included.
-    pub dut: f64,
-}
+/// Kinematics of one pair in the current step (read-only input of the
+/// scalar law): [`LaneKin`] of one lane.
+pub type Kinematics = LaneKin<f64>;
 
 /// Per-pair constants and mutable state a law works on.
 #[derive(Debug)]
@@ -35,6 +41,84 @@ pub struct PairForce<'a> {
     pub fs: &'a mut f64,
 }
 
+/// The kinematics of one or more pairs (lanes) in the current step, from
+/// the positions x_n and H_n and the velocities of the half step before
+/// (`docs/model.md`, "Periodic cell and its kinematics").
+#[derive(Debug, Clone, Copy)]
+pub struct LaneKin<L> {
+    /// Overlap δ = r_i + r_j − |l| (m), positive in compression.
+    pub delta: L,
+    /// Relative tangential displacement of j with respect to i at the
+    /// contact point over this step, along t (m), rotations included.
+    pub dut: L,
+    /// Relative normal displacement over this step, closing positive (m):
+    /// −(v_rel · n) dt.
+    pub dun: L,
+    /// Relative rotation over this step, (ω_j − ω_i) dt (rad).
+    pub dtheta: L,
+    /// Contact normal n = l/|l|.
+    pub nx: L,
+    /// See `nx`.
+    pub ny: L,
+    /// Radius of disk i (m).
+    pub ri: L,
+    /// Radius of disk j (m).
+    pub rj: L,
+}
+
+impl Kinematics {
+    /// Kinematics with overlap `delta` and tangential displacement `dut`
+    /// only (no normal motion, no rotation; n = (1, 0), unit radii): what
+    /// a law test along one axis needs.
+    pub fn new(delta: f64, dut: f64) -> Self {
+        LaneKin {
+            delta,
+            dut,
+            dun: 0.0,
+            dtheta: 0.0,
+            nx: 1.0,
+            ny: 0.0,
+            ri: 1.0,
+            rj: 1.0,
+        }
+    }
+}
+
+/// The stored state of one or more pairs (lanes), read by [`ContactLaw::lanes`].
+#[derive(Clone, Copy)]
+pub struct LanePair<L: Lane> {
+    /// Normal stiffness (N/m).
+    pub kn: L,
+    /// Tangential stiffness (N/m).
+    pub kt: L,
+    /// Tensile bond strength (N).
+    pub an: L,
+    /// Shear bond strength (N).
+    pub at: L,
+    /// Shear force before the step (N).
+    pub fs0: L,
+    /// Normal force before the step (N).
+    pub fn0: L,
+    /// The pair is open (no contact).
+    pub open: L::M,
+    /// The pair is bonded.
+    pub bonded: L::M,
+    /// The pair is a frictional contact.
+    pub frictional: L::M,
+}
+
+/// What [`ContactLaw::lanes`] gives: the forces of the common case and the
+/// lanes it does not cover. For an open pair the forces are ignored.
+#[derive(Clone, Copy)]
+pub struct LawOut<L: Lane> {
+    /// Normal force (N, compression positive).
+    pub f_n: L,
+    /// Shear force on j along t (N).
+    pub f_s: L,
+    /// Lanes left to [`ContactLaw::update`].
+    pub rare: L::M,
+}
+
 /// What happened to a contact in a force update.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Event {
@@ -47,11 +131,62 @@ pub enum Event {
     BrokeShear,
 }
 
-/// A contact law: given the kinematics, returns the normal force (N,
-/// compression positive) and updates the shear force and state in place.
-/// A state left at [`PairState::Open`] means the contact is removed (its
-/// forces are then zero).
-pub trait ContactLaw {
-    /// Update one contact.
-    fn update(&self, kin: Kinematics, pair: PairForce<'_>) -> (f64, Event);
+/// A contact law.
+pub trait ContactLaw: Copy + Send + Sync + std::fmt::Debug {
+    /// The law with the parameters of `material`.
+    fn new(material: &Material) -> Self;
+
+    /// The common case of bonded and frictional pairs, branch-free, for
+    /// every lane of `L` with the same IEEE operations in the same order.
+    /// Lanes it cannot decide without branching (and lanes with a NaN) are
+    /// flagged `rare` and done by [`ContactLaw::update`]; open pairs are
+    /// the kernel's (it flags those that start to touch).
+    fn lanes<L: Lane>(&self, kin: &LaneKin<L>, pair: &LanePair<L>) -> LawOut<L>;
+
+    /// The scalar law of one contact: given the kinematics, returns the
+    /// normal force (N, compression positive) and updates the shear force
+    /// and state in place. A state left at [`PairState::Open`] means the
+    /// contact is removed (its forces are then zero). For a lane that
+    /// [`ContactLaw::lanes`] does not flag, it gives the same bits.
+    fn update(&self, kin: &Kinematics, pair: PairForce<'_>) -> (f64, Event);
+}
+
+/// How a stepper picks its law: every [`ContactLaw`] is a choice of itself
+/// (the force pass monomorphised for it); [`ByMaterial`] picks the law of
+/// the cell's material once per force pass.
+pub trait LawChoice: Send + Sync + std::fmt::Debug {
+    /// Run `pass` with the law of `material`.
+    fn with_law<R>(material: &Material, pass: impl LawPass<R>) -> R;
+}
+
+/// A computation to run with a law (the force pass).
+pub trait LawPass<R> {
+    /// Run it with `law`.
+    fn run<W: ContactLaw>(self, law: &W) -> R;
+}
+
+/// The law of the cell's material, picked once per force pass (the
+/// default of [`crate::Stepper`]).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ByMaterial;
+
+impl LawChoice for ByMaterial {
+    fn with_law<R>(material: &Material, pass: impl LawPass<R>) -> R {
+        pass.run(&BondedLinear::new(material))
+    }
+}
+
+impl LawChoice for BondedLinear {
+    fn with_law<R>(material: &Material, pass: impl LawPass<R>) -> R {
+        pass.run(&BondedLinear::new(material))
+    }
+}
+
+/// The pair stiffnesses of a contact between disks of radii `ri`, `rj`:
+/// k_n = E_c · 2 r_i r_j / (r_i + r_j), k_t = ν_c k_n (`docs/model.md`,
+/// "Contact law"). The one place they are computed.
+#[inline]
+pub fn pair_stiffness(material: &Material, ri: f64, rj: f64) -> (f64, f64) {
+    let kn = material.contact_modulus * 2.0 * ri * rj / (ri + rj);
+    (kn, material.stiffness_ratio * kn)
 }
