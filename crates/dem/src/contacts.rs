@@ -42,6 +42,11 @@ pub struct Pairs {
     pub an: Vec<f64>,
     /// Shear bond strength a_t = C_t min(r_i, r_j)² (N), Eq. (4).
     pub at: Vec<f64>,
+    /// The law's own state of the pair, four values, the last the moment
+    /// on j (N m) that the kernel applies (+M on j, −M on i): the parallel
+    /// bond's (F_s^c, F̄_n, F̄_s, M̄) (`docs/model.md`, "Parallel bond");
+    /// zeros under the bonded linear law.
+    pub bond: Vec<[f64; 4]>,
 }
 
 /// Sort key of a canonical pair: (i, j, k) packed so that equal pairs compare equal.
@@ -85,6 +90,7 @@ impl Pairs {
         self.fs.clear();
         self.an.clear();
         self.at.clear();
+        self.bond.clear();
     }
 
     /// Append an open pair with stiffnesses `kn`, `kt`.
@@ -99,6 +105,7 @@ impl Pairs {
         self.fs.push(0.0);
         self.an.push(0.0);
         self.at.push(0.0);
+        self.bond.push([0.0; 4]);
     }
 
     /// Insert an open pair at position `at` (the caller keeps the key order).
@@ -113,6 +120,7 @@ impl Pairs {
         self.fs.insert(at, 0.0);
         self.an.insert(at, 0.0);
         self.at.insert(at, 0.0);
+        self.bond.insert(at, [0.0; 4]);
     }
 
     /// Key of pair `p`.
@@ -144,6 +152,7 @@ impl Pairs {
         self.fs[p] = src.fs[q];
         self.an[p] = src.an[q];
         self.at[p] = src.at[q];
+        self.bond[p] = src.bond[q];
     }
 
     /// Pairs that currently carry a contact (frictional or bonded).

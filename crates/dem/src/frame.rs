@@ -100,6 +100,17 @@ fn inflate(body: &[u8], limit: u64) -> Result<Vec<u8>, String> {
 /// Reads a frame; `cap` bounds the uncompressed payload (bytes). The error
 /// is a reason in plain words, without the file's name.
 pub fn decode(spec: &FrameSpec, bytes: &[u8], cap: u64) -> Result<Decoded, String> {
+    decode_accepting(spec, &[], bytes, cap)
+}
+
+/// [`decode`], also accepting the earlier checksummed versions `older`
+/// (the caller reads their payloads by [`Decoded::version`]).
+pub fn decode_accepting(
+    spec: &FrameSpec,
+    older: &[u32],
+    bytes: &[u8],
+    cap: u64,
+) -> Result<Decoded, String> {
     if bytes.len() < 12 || &bytes[..8] != spec.magic {
         return Err(format!("not an {} (bad magic bytes)", spec.what));
     }
@@ -118,7 +129,7 @@ pub fn decode(spec: &FrameSpec, bytes: &[u8], cap: u64) -> Result<Decoded, Strin
             checked: false,
         });
     }
-    if version != spec.version {
+    if version != spec.version && !older.contains(&version) {
         return Err(format!(
             "unsupported version {version} (this build reads versions {LEGACY_VERSION} and {})",
             spec.version

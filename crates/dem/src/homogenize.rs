@@ -46,7 +46,7 @@ pub fn tangent(rve: &Rve) -> Matrix4<f64> {
         let len = (l[0] * l[0] + l[1] * l[1]).sqrt();
         let n = [l[0] / len, l[1] / len];
         let s = [-n[1], n[0]];
-        let (kn, kt) = (rve.pairs.kn[p], rve.pairs.kt[p]);
+        let (kn, kt, _) = crate::laws::tangent_stiffness(rve, p);
         for i in 0..2 {
             for j in 0..2 {
                 for k in 0..2 {

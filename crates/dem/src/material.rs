@@ -13,6 +13,13 @@
 //! friction_angle = 30.0     # degrees
 //! normal_cohesion = 5e9     # C_n (Pa): a_n = C_n * min(r1, r2)^2 ; 0 = no bonds
 //! shear_cohesion = 5e9      # C_t (Pa)
+//! law = "bonded_linear"     # or "parallel_bond" (the bond_* keys below)
+//! bond_radius = 1.0         # R_bar = bond_radius * min(r1, r2)
+//! bond_modulus = 4e9        # E_bar (Pa): bond stiffness per area E_bar / (r1 + r2)
+//! bond_stiffness_ratio = 0.8  # shear / normal bond stiffness
+//! bond_tensile_strength = 1e8 # sigma_c (Pa)
+//! bond_shear_strength = 1e8   # tau_c (Pa)
+//! bond_strength_scatter = 0.0 # coefficient of variation of both strengths
 //! [dem]
 //! damping = 0.1             # local non-viscous damping coefficient
 //! dt = 0.0                  # > 0: use it; 0: dt_safety * min sqrt(m / k_n)
@@ -56,6 +63,43 @@ pub struct Material {
     /// when |F_t| > a_t + F_n tan φ, a_t = C_t · min(r1, r2)². Must be ≥ 0.
     /// Default 5e9.
     pub shear_cohesion: f64,
+    /// `law` — the contact law: `"bonded_linear"` (the paper's, with
+    /// `normal_cohesion` and `shear_cohesion`) or `"parallel_bond"` (a
+    /// cement beam over a frictional contact, with the `bond_*` keys;
+    /// `docs/model.md`, "Parallel bond"). Default `"bonded_linear"`.
+    pub law: Law,
+    /// `bond_radius` — parallel bond: radius multiplier λ̄, the bond's
+    /// half-width R̄ = λ̄ min(r1, r2). Must be in (0, 1]. Default 1.
+    pub bond_radius: f64,
+    /// `bond_modulus` — parallel bond: modulus Ē_c (Pa), the bond's normal
+    /// stiffness per unit area k̄_n = Ē_c / (r1 + r2). Must be > 0.
+    /// Default 4e9.
+    pub bond_modulus: f64,
+    /// `bond_stiffness_ratio` — parallel bond: ν̄ = k̄_s / k̄_n. Must be ≥ 0.
+    /// Default 0.8.
+    pub bond_stiffness_ratio: f64,
+    /// `bond_tensile_strength` — parallel bond: tensile strength σ̄_c (Pa)
+    /// of the section, −F̄_n/A + |M̄| R̄/I ≤ σ̄_c. Must be ≥ 0. Default 1e8.
+    pub bond_tensile_strength: f64,
+    /// `bond_shear_strength` — parallel bond: shear strength τ̄_c (Pa),
+    /// |F̄_s|/A ≤ τ̄_c. Must be ≥ 0. Default 1e8.
+    pub bond_shear_strength: f64,
+    /// `bond_strength_scatter` — parallel bond: coefficient of variation of
+    /// both strengths; each bond draws σ̄_c (1 + c z₁) and τ̄_c (1 + c z₂),
+    /// z normal and fixed by the pair (cut at 0). Must be in [0, 1].
+    /// Default 0 (every bond the same).
+    pub bond_strength_scatter: f64,
+}
+
+/// The contact law of a material (`[material] law`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Law {
+    /// The bonded linear law (`docs/model.md`, "Contact law").
+    #[default]
+    BondedLinear,
+    /// The parallel bond (`docs/model.md`, "Parallel bond").
+    ParallelBond,
 }
 
 impl Default for Material {
@@ -68,6 +112,13 @@ impl Default for Material {
             friction_angle: 30.0,
             normal_cohesion: 5e9,
             shear_cohesion: 5e9,
+            law: Law::BondedLinear,
+            bond_radius: 1.0,
+            bond_modulus: 4e9,
+            bond_stiffness_ratio: 0.8,
+            bond_tensile_strength: 1e8,
+            bond_shear_strength: 1e8,
+            bond_strength_scatter: 0.0,
         }
     }
 }
@@ -166,6 +217,42 @@ impl Material {
             m.shear_cohesion,
             m.shear_cohesion >= 0.0,
             ">= 0 (Pa)",
+        )?;
+        check(
+            "bond_radius",
+            m.bond_radius,
+            m.bond_radius > 0.0 && m.bond_radius <= 1.0,
+            "in (0, 1]",
+        )?;
+        check(
+            "bond_modulus",
+            m.bond_modulus,
+            m.bond_modulus > 0.0,
+            "> 0 (Pa)",
+        )?;
+        check(
+            "bond_stiffness_ratio",
+            m.bond_stiffness_ratio,
+            m.bond_stiffness_ratio >= 0.0,
+            ">= 0",
+        )?;
+        check(
+            "bond_tensile_strength",
+            m.bond_tensile_strength,
+            m.bond_tensile_strength >= 0.0,
+            ">= 0 (Pa)",
+        )?;
+        check(
+            "bond_shear_strength",
+            m.bond_shear_strength,
+            m.bond_shear_strength >= 0.0,
+            ">= 0 (Pa)",
+        )?;
+        check(
+            "bond_strength_scatter",
+            m.bond_strength_scatter,
+            (0.0..=1.0).contains(&m.bond_strength_scatter),
+            "in [0, 1]",
         )?;
         Ok(())
     }

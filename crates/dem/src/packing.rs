@@ -16,9 +16,10 @@ use std::path::Path;
 
 /// First bytes of a `.pack` file.
 pub const PACK_MAGIC: &[u8; 8] = b"FE2DEMPK";
-/// Current `.pack` format version (2: with length and checksum; version 1
-/// files, without, are still read).
-pub const PACK_VERSION: u32 = 2;
+/// Current `.pack` format version (3: the material's contact law and the
+/// pairs' law state; versions 2, with length and checksum, and 1, without,
+/// are still read, as bonded linear cells).
+pub const PACK_VERSION: u32 = 3;
 
 /// Build a cell from an imported packing. Contacts are detected from
 /// overlaps (normal forces from δ); `bond` lines make bonded contacts (also
@@ -172,9 +173,13 @@ pub fn decode_pack_checked(bytes: &[u8], source: &str) -> Result<(Rve, bool), In
         source: source.to_string(),
         reason,
     };
-    let d = frame::decode(&PACK_FRAME, bytes, PACK_MAX_BYTES).map_err(err)?;
-    let rve: Rve =
-        postcard::from_bytes(&d.payload).map_err(|e| err(format!("corrupt packing data: {e}")))?;
+    let d = frame::decode_accepting(&PACK_FRAME, &[2], bytes, PACK_MAX_BYTES).map_err(err)?;
+    let rve: Result<Rve, _> = if d.version == PACK_VERSION {
+        postcard::from_bytes(&d.payload)
+    } else {
+        crate::io::pack_v2::decode(&d.payload)
+    };
+    let rve = rve.map_err(|e| err(format!("corrupt packing data: {e}")))?;
     validate_embedded(&rve).map_err(err)?;
     Ok((rve, d.checked))
 }

@@ -15,8 +15,9 @@ use crate::cell::PeriodicCell;
 use crate::contacts::{BondBreaks, PairState, Pairs};
 use crate::kernel::integrate::{self, Motion};
 use crate::kernel::{self, Block, Body, Simd};
+use crate::laws::ParallelBond;
 use crate::laws::{ByMaterial, ContactLaw, LawChoice, LawPass, pair_stiffness};
-use crate::material::{DemSettings, Material};
+use crate::material::{DemSettings, Law, Material};
 use crate::neighbor::Verlet;
 use crate::particles::Particles;
 use nalgebra::Matrix2;
@@ -79,8 +80,10 @@ impl Rve {
         rve
     }
 
-    /// The time step: `dem.dt` if positive, else dt_safety · min √(m/k_n) with
-    /// k_n the largest stiffness a disk can see (E_c · 2 r_i r_max/(r_i + r_max)).
+    /// The time step: `dem.dt` if positive, else dt_safety · min √(m/k) with
+    /// k the largest normal stiffness a disk can see: the contact's
+    /// E_c · 2 r_i r_max/(r_i + r_max), plus under the parallel bond the
+    /// bond's k̄_n A.
     pub fn auto_dt(&self) -> f64 {
         if self.dem.dt > 0.0 {
             return self.dem.dt;
@@ -89,7 +92,10 @@ impl Rve {
         let mut best = f64::INFINITY;
         for i in 0..self.parts.len() {
             let r = self.parts.radius[i];
-            let kn = pair_stiffness(&self.material, r, rmax).0;
+            let mut kn = pair_stiffness(&self.material, r, rmax).0;
+            if self.material.law == Law::ParallelBond {
+                kn += ParallelBond::new(&self.material).section(r, rmax).kn;
+            }
             best = best.min((self.parts.mass[i] / kn).sqrt());
         }
         self.dem.dt_safety * best
@@ -166,13 +172,34 @@ impl Rve {
         made
     }
 
-    /// Make pair `p` bonded with strengths from the current material.
+    /// Make pair `p` bonded with strengths from the current material: the
+    /// bonded linear law's a_n = C_n min(r)², a_t = C_t min(r)² (N), or the
+    /// parallel bond's σ̄_c, τ̄_c (Pa, scattered per pair). A new parallel
+    /// bond starts stress-free over the contact it cements.
     pub fn bond_pair(&mut self, p: usize) {
         let rmin = self.parts.radius[self.pairs.i[p] as usize]
             .min(self.parts.radius[self.pairs.j[p] as usize]);
+        let m = &self.material;
+        let (an, at) = match m.law {
+            Law::BondedLinear => (
+                m.normal_cohesion * rmin * rmin,
+                m.shear_cohesion * rmin * rmin,
+            ),
+            Law::ParallelBond => {
+                let (z1, z2) = crate::laws::parallel_bond::pair_normals(self.pairs.key(p));
+                let c = m.bond_strength_scatter;
+                (
+                    (m.bond_tensile_strength * (1.0 + c * z1)).max(0.0),
+                    (m.bond_shear_strength * (1.0 + c * z2)).max(0.0),
+                )
+            }
+        };
+        if self.pairs.state[p] != PairState::Bonded {
+            self.pairs.bond[p] = [self.pairs.fs[p], 0.0, 0.0, 0.0];
+        }
         self.pairs.state[p] = PairState::Bonded;
-        self.pairs.an[p] = self.material.normal_cohesion * rmin * rmin;
-        self.pairs.at[p] = self.material.shear_cohesion * rmin * rmin;
+        self.pairs.an[p] = an;
+        self.pairs.at[p] = at;
     }
 
     /// Scale the strengths of every bond to new cohesions (C_n, C_t) (Pa);
@@ -246,6 +273,7 @@ impl Rve {
             q.fs.len(),
             q.an.len(),
             q.at.len(),
+            q.bond.len(),
         ]
         .iter()
         .any(|&l| l != np)
@@ -405,6 +433,7 @@ impl Rve {
         self.pairs.fs.clone_from(&pairs.fs);
         self.pairs.an.clone_from(&pairs.an);
         self.pairs.at.clone_from(&pairs.at);
+        self.pairs.bond.clone_from(&pairs.bond);
         self.verlet.skin = verlet.skin;
         self.verlet.pos_ref.clone_from(&verlet.pos_ref);
         self.verlet.h_ref_inv = verlet.h_ref_inv;
@@ -707,6 +736,7 @@ impl<C: LawChoice> Stepper<C> {
                 state: &mut pairs.state,
                 fnv: &mut pairs.fn_,
                 fsv: &mut pairs.fs,
+                bond: &mut pairs.bond,
             },
             h: [h[(0, 0)], h[(0, 1)], h[(1, 0)], h[(1, 1)]],
             consts: kernel::Consts {

@@ -86,7 +86,10 @@ pub fn contact_stiffness(rve: &Rve, p: usize, rule: SlidingRule) -> ContactStiff
     let (kn, kt) = (pr.kn[p], pr.kt[p]);
     match pr.state[p] {
         PairState::Open => ContactStiffness::None,
-        PairState::Bonded => ContactStiffness::Stick { kn, kt },
+        PairState::Bonded => {
+            let (kn, kt, _) = crate::laws::tangent_stiffness(rve, p);
+            ContactStiffness::Stick { kn, kt }
+        }
         PairState::Frictional => {
             let tan_phi = rve.material.tan_phi();
             let (f_n, f_s) = (pr.fn_[p], pr.fs[p]);
@@ -402,6 +405,23 @@ impl RelaxedTangent {
                                 + bf[1][3 * rb + r] * kb[1][3 * cb + c];
                             self.values[pat.at(cd, c, rank, r)] += v;
                         }
+                    }
+                }
+            }
+            // A bond's bending stiffness on θ_j − θ_i (parallel bond).
+            let kbend = crate::laws::tangent_stiffness(rve, p).2;
+            if kbend != 0.0 {
+                for (rb, &rd) in disks.iter().enumerate() {
+                    for (cb, &cd) in disks.iter().enumerate() {
+                        let rank = if rd == cd {
+                            pat.rank_self[cd]
+                        } else if cd == i {
+                            pat.rank_ij[q]
+                        } else {
+                            pat.rank_ji[q]
+                        };
+                        let sign = if rb == cb { 1.0 } else { -1.0 };
+                        self.values[pat.at(cd, 2, rank, 2)] += sign * kbend;
                     }
                 }
             }

@@ -20,8 +20,9 @@ fn small_pack() -> Vec<u8> {
     std::fs::read(shipped("frictional_400.pack")).unwrap()
 }
 
-/// The shipped cells carry the current version and a checksum, and still
-/// decode (their payload was carried over unchanged from version 1).
+/// The shipped cells carry version 2 and a checksum, and still decode
+/// (their payload was carried over unchanged from version 1; version 3
+/// reads it as a bonded linear cell).
 #[test]
 fn shipped_cells_are_version_2_with_checksums() {
     for e in std::fs::read_dir(shipped("")).unwrap() {
@@ -29,7 +30,7 @@ fn shipped_cells_are_version_2_with_checksums() {
         if p.extension().is_some_and(|x| x == "pack") {
             let b = std::fs::read(&p).unwrap();
             assert_eq!(&b[8..12], &2u32.to_le_bytes(), "{}", p.display());
-            let d = frame::decode(&PACK_FRAME, &b, 1 << 30).unwrap();
+            let d = frame::decode_accepting(&PACK_FRAME, &[2], &b, 1 << 30).unwrap();
             assert!(d.checked);
             decode_pack(&b, "shipped").unwrap();
         }
@@ -97,8 +98,12 @@ fn pack_zstd_bomb_stops_at_the_cap() {
 /// A version-1 `.pack` is still read (unchecked).
 #[test]
 fn version_1_pack_is_still_read() {
-    let rve = decode_pack(&small_pack(), "x").unwrap();
-    let raw = postcard::to_allocvec(&rve).unwrap();
+    // A version-1 payload has the version-2 layout: a shipped cell's.
+    let b = std::fs::read(shipped("A_10MPa.pack")).unwrap();
+    let rve = decode_pack(&b, "x").unwrap();
+    let raw = frame::decode_accepting(&PACK_FRAME, &[2], &b, 1 << 30)
+        .unwrap()
+        .payload;
     let mut v1 = b"FE2DEMPK".to_vec();
     v1.extend_from_slice(&1u32.to_le_bytes());
     v1.extend_from_slice(&zstd::encode_all(&raw[..], 3).unwrap());

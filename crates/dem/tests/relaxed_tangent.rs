@@ -281,6 +281,7 @@ fn contact_rules_follow_the_law() {
                 at,
                 state,
                 fs,
+                bond: &mut [0.0; 4],
             },
         )
     };

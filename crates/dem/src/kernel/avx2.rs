@@ -55,6 +55,7 @@ pub(super) fn check(body: &[Body], acc: &[[f64; 4]], pairs: &PairsMut<'_>) {
             && pairs.state.len() == np
             && pairs.fnv.len() == np
             && pairs.fsv.len() == np
+            && pairs.bond.len() == np
     );
     // (A max, not `all`, so that the check vectorises.)
     let top = pairs.i.iter().chain(pairs.j).fold(0u32, |a, &x| a.max(x));
@@ -206,6 +207,7 @@ pub(super) unsafe fn force_pass<W: ContactLaw>(
         let mut fsp = pairs.fsv.as_mut_ptr();
         let mut fnp = pairs.fnv.as_mut_ptr();
         let mut stp = pairs.state.as_ptr() as *const u8;
+        let mut bdp = pairs.bond.as_mut_ptr() as *mut f64;
         let mut p = base;
         while p < end {
             let o = p - base;
@@ -235,6 +237,12 @@ pub(super) unsafe fn force_pass<W: ContactLaw>(
                     at: ld(at_a.as_ptr()),
                     fs0: ld(fsp),
                     fn0: ld(fnp),
+                    bond: if W::BOND_STATE {
+                        let r = |q: usize| _mm256_loadu_pd(bdp.add(4 * (p + q)));
+                        rows4(r(0), r(1), r(2), r(3)).map(F64x4)
+                    } else {
+                        [F64x4::splat(0.0); 4]
+                    },
                     open: is(open_code),
                     bonded: is(bonded_code),
                     frictional: is(fric_code),
@@ -243,6 +251,12 @@ pub(super) unsafe fn force_pass<W: ContactLaw>(
                 if out.rare.none() {
                     _mm256_storeu_pd(fsp.add(p), out.fs_store.0);
                     _mm256_storeu_pd(fnp.add(p), out.fn_store.0);
+                    if W::BOND_STATE {
+                        let [b0, b1, b2, b3] = out.bond_store.map(|v| v.0);
+                        for (q, r) in rows4(b0, b1, b2, b3).into_iter().enumerate() {
+                            _mm256_storeu_pd(bdp.add(4 * (p + q)), r);
+                        }
+                    }
                     // An open pair's force is +0, and adding +0 to an
                     // accumulator is exact (a sum that starts at +0 is
                     // never −0).
@@ -263,6 +277,7 @@ pub(super) unsafe fn force_pass<W: ContactLaw>(
                 fsp = pairs.fsv.as_mut_ptr();
                 fnp = pairs.fnv.as_mut_ptr();
                 stp = pairs.state.as_ptr() as *const u8;
+                bdp = pairs.bond.as_mut_ptr() as *mut f64;
             }
             p += 4;
         }

@@ -46,6 +46,7 @@ pub(super) unsafe fn force_pass<W: ContactLaw>(
         let mut fsp = pairs.fsv.as_mut_ptr();
         let mut fnp = pairs.fnv.as_mut_ptr();
         let mut stp = pairs.state.as_ptr() as *const u8;
+        let mut bdp = pairs.bond.as_mut_ptr() as *mut f64;
         let mut p = base;
         while p < end {
             let o = p - base;
@@ -73,6 +74,19 @@ pub(super) unsafe fn force_pass<W: ContactLaw>(
                     at: ld(at_a.as_ptr()),
                     fs0: ld(fsp),
                     fn0: ld(fnp),
+                    bond: if W::BOND_STATE {
+                        let r = |q: usize| _mm256_loadu_pd(bdp.add(4 * (p + q)));
+                        let lo = rows4(r(0), r(1), r(2), r(3));
+                        let hi = rows4(r(4), r(5), r(6), r(7));
+                        [0, 1, 2, 3].map(|c| {
+                            F64x8(_mm512_insertf64x4::<1>(
+                                _mm512_castpd256_pd512(lo[c]),
+                                hi[c],
+                            ))
+                        })
+                    } else {
+                        [F64x8::splat(0.0); 4]
+                    },
                     open: is(open_code),
                     bonded: is(bonded_code),
                     frictional: is(fric_code),
@@ -83,6 +97,17 @@ pub(super) unsafe fn force_pass<W: ContactLaw>(
                     _mm512_storeu_pd(fnp.add(p), out.fn_store.0);
                     let lo = |v: F64x8| _mm512_castpd512_pd256(v.0);
                     let hi = |v: F64x8| _mm512_extractf64x4_pd::<1>(v.0);
+                    if W::BOND_STATE {
+                        let b = out.bond_store;
+                        let rows = rows4(lo(b[0]), lo(b[1]), lo(b[2]), lo(b[3]));
+                        for (q, r) in rows.into_iter().enumerate() {
+                            _mm256_storeu_pd(bdp.add(4 * (p + q)), r);
+                        }
+                        let rows = rows4(hi(b[0]), hi(b[1]), hi(b[2]), hi(b[3]));
+                        for (q, r) in rows.into_iter().enumerate() {
+                            _mm256_storeu_pd(bdp.add(4 * (p + 4 + q)), r);
+                        }
+                    }
                     let rows = rows4(lo(out.fx), lo(out.fy), lo(out.ti), lo(out.tj));
                     scatter4(ap, pi, pj, p, rows);
                     let rows = rows4(hi(out.fx), hi(out.fy), hi(out.ti), hi(out.tj));
@@ -99,6 +124,7 @@ pub(super) unsafe fn force_pass<W: ContactLaw>(
                 fsp = pairs.fsv.as_mut_ptr();
                 fnp = pairs.fnv.as_mut_ptr();
                 stp = pairs.state.as_ptr() as *const u8;
+                bdp = pairs.bond.as_mut_ptr() as *mut f64;
             }
             p += 8;
         }

@@ -127,6 +127,7 @@ pub(crate) struct Block {
     rj: [f64; BLOCK],
     // outputs of the compute phase
     rare: [bool; BLOCK],
+    bond: [[f64; 4]; BLOCK],
     fnv: [f64; BLOCK],
     fsv: [f64; BLOCK],
     fx: [f64; BLOCK],
@@ -148,6 +149,7 @@ impl Default for Block {
             ri: z,
             rj: z,
             rare: [false; BLOCK],
+            bond: [[0.0; 4]; BLOCK],
             fnv: z,
             fsv: z,
             fx: z,
@@ -179,6 +181,9 @@ pub(crate) struct PairsMut<'a> {
     pub state: &'a mut [PairState],
     pub fnv: &'a mut [f64],
     pub fsv: &'a mut [f64],
+    /// The law's own state (read and written only when
+    /// [`ContactLaw::BOND_STATE`]).
+    pub bond: &'a mut [[f64; 4]],
 }
 
 /// The gathered kinematics of one or more pairs: branch vector
@@ -204,6 +209,8 @@ pub(crate) struct PairOut<L: Lane> {
     /// The normal and shear force to store (an open pair keeps its values).
     pub fn_store: L,
     pub fs_store: L,
+    /// The law's state to store (when [`ContactLaw::BOND_STATE`]).
+    pub bond_store: [L; 4],
     /// Force on j (x, y), torque lost by i, torque on j (+0 for an open pair).
     pub fx: L,
     pub fy: L,
@@ -270,14 +277,24 @@ pub(crate) fn pair<L: Lane, W: ContactLaw>(
     let fs_store = L::select(p.open, p.fs0, out.f_s);
     let (f_n, f_s) = (out.f_n.zero_where(p.open), out.f_s.zero_where(p.open));
     let (fx, fy) = force_on_j(f_n, f_s, kin.nx, kin.ny);
+    let (mut ti, mut tj) = (ai.mul(f_s), aj.mul(f_s).neg());
+    let mut bond_store = p.bond;
+    if W::BOND_STATE {
+        // The law's moment on j: +M on j, −M on i.
+        let m = out.bond[3].zero_where(p.open);
+        ti = ti.add(m);
+        tj = tj.add(m);
+        bond_store = [0, 1, 2, 3].map(|c| L::select(p.open, p.bond[c], out.bond[c]));
+    }
     PairOut {
         rare,
         fn_store,
         fs_store,
+        bond_store,
         fx,
         fy,
-        ti: ai.mul(f_s),
-        tj: aj.mul(f_s).neg(),
+        ti,
+        tj,
     }
 }
 

@@ -66,6 +66,9 @@ pub(crate) fn range<W: ContactLaw>(
                 }
                 pairs.fsv[p] = block.fsv[q];
                 pairs.fnv[p] = block.fnv[q];
+                if W::BOND_STATE {
+                    pairs.bond[p] = block.bond[q];
+                }
                 (block.fx[q], block.fy[q], block.ti[q], block.tj[q])
             };
             let ci = &mut acc[i];
@@ -130,12 +133,20 @@ fn compute<W: ContactLaw>(
             at: at[q],
             fs0: fs0[q],
             fn0: fn0[q],
+            bond: if W::BOND_STATE {
+                pairs.bond[base + q]
+            } else {
+                [0.0; 4]
+            },
             open: s == PairState::Open,
             bonded: s == PairState::Bonded,
             frictional: s == PairState::Frictional,
         };
         let o: PairOut<f64> = pair(law, l, c.dt, &g, &p);
         b.rare[q] = o.rare;
+        if W::BOND_STATE {
+            b.bond[q] = o.bond_store;
+        }
         b.fnv[q] = o.fn_store;
         b.fsv[q] = o.fs_store;
         b.fx[q] = o.fx;
@@ -162,6 +173,7 @@ fn rare<W: ContactLaw>(
     if pairs.state[p] == PairState::Open {
         pairs.state[p] = PairState::Frictional;
         pairs.fsv[p] = 0.0;
+        pairs.bond[p] = [0.0; 4];
     }
     let (f_n, ev) = law.update(
         kin,
@@ -172,14 +184,21 @@ fn rare<W: ContactLaw>(
             at: pairs.at[p],
             state: &mut pairs.state[p],
             fs: &mut pairs.fsv[p],
+            bond: &mut pairs.bond[p],
         },
     );
     if pairs.state[p] == PairState::Open {
         pairs.fnv[p] = 0.0;
         return (None, ev);
     }
+    // The law's moment on j: +M on j, −M on i.
+    let m = if W::BOND_STATE { pairs.bond[p][3] } else { 0.0 };
     pairs.fnv[p] = f_n;
     let f_s = pairs.fsv[p];
     let (fx, fy) = super::force_on_j(f_n, f_s, kin.nx, kin.ny);
-    (Some([fx, fy, ai * f_s, -(aj * f_s)]), ev)
+    let (ti, tj) = (ai * f_s, -(aj * f_s));
+    if W::BOND_STATE {
+        return (Some([fx, fy, ti + m, tj + m]), ev);
+    }
+    (Some([fx, fy, ti, tj]), ev)
 }

@@ -55,6 +55,7 @@ impl ContactLaw for BondedLinear {
         LawOut {
             f_n,
             f_s: L::select(p.bonded, trial, fric),
+            bond: p.bond,
             rare,
         }
     }
@@ -68,6 +69,7 @@ impl ContactLaw for BondedLinear {
             at,
             state,
             fs,
+            ..
         } = pair;
         let fn_ = kn * kin.delta;
         match *state {
@@ -126,6 +128,7 @@ mod tests {
                 at: 5.0,
                 state,
                 fs,
+                bond: &mut [0.0; 4],
             },
         )
     }

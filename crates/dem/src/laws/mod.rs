@@ -13,12 +13,14 @@
 //! pass.
 
 pub mod bonded_linear;
+pub mod parallel_bond;
 
 pub use bonded_linear::BondedLinear;
+pub use parallel_bond::ParallelBond;
 
 use crate::contacts::PairState;
 use crate::kernel::lane::Lane;
-use crate::material::Material;
+use crate::material::{Law, Material};
 
 /// Kinematics of one pair in the current step (read-only input of the
 /// scalar law): [`LaneKin`] of one lane.
@@ -39,6 +41,8 @@ pub struct PairForce<'a> {
     pub state: &'a mut PairState,
     /// Shear force on j along t (N).
     pub fs: &'a mut f64,
+    /// The law's own state ([`crate::Pairs::bond`]).
+    pub bond: &'a mut [f64; 4],
 }
 
 /// The kinematics of one or more pairs (lanes) in the current step, from
@@ -99,6 +103,9 @@ pub struct LanePair<L: Lane> {
     pub fs0: L,
     /// Normal force before the step (N).
     pub fn0: L,
+    /// The law's own state before the step ([`crate::Pairs::bond`]; zeros
+    /// unless [`ContactLaw::BOND_STATE`]).
+    pub bond: [L; 4],
     /// The pair is open (no contact).
     pub open: L::M,
     /// The pair is bonded.
@@ -115,6 +122,9 @@ pub struct LawOut<L: Lane> {
     pub f_n: L,
     /// Shear force on j along t (N).
     pub f_s: L,
+    /// The law's own state after the step (ignored unless
+    /// [`ContactLaw::BOND_STATE`]; the last value is the moment on j).
+    pub bond: [L; 4],
     /// Lanes left to [`ContactLaw::update`].
     pub rare: L::M,
 }
@@ -133,6 +143,11 @@ pub enum Event {
 
 /// A contact law.
 pub trait ContactLaw: Copy + Send + Sync + std::fmt::Debug {
+    /// The law keeps its own per-pair state in [`crate::Pairs::bond`] and
+    /// applies the moment stored there (the kernel reads and writes it only
+    /// then).
+    const BOND_STATE: bool = false;
+
     /// The law with the parameters of `material`.
     fn new(material: &Material) -> Self;
 
@@ -172,7 +187,16 @@ pub struct ByMaterial;
 
 impl LawChoice for ByMaterial {
     fn with_law<R>(material: &Material, pass: impl LawPass<R>) -> R {
-        pass.run(&BondedLinear::new(material))
+        match material.law {
+            Law::BondedLinear => pass.run(&BondedLinear::new(material)),
+            Law::ParallelBond => pass.run(&ParallelBond::new(material)),
+        }
+    }
+}
+
+impl LawChoice for ParallelBond {
+    fn with_law<R>(material: &Material, pass: impl LawPass<R>) -> R {
+        pass.run(&ParallelBond::new(material))
     }
 }
 
@@ -180,6 +204,23 @@ impl LawChoice for BondedLinear {
     fn with_law<R>(material: &Material, pass: impl LawPass<R>) -> R {
         pass.run(&BondedLinear::new(material))
     }
+}
+
+/// The stiffnesses with which pair `p` of `rve` enters the cell tangents
+/// (`docs/model.md`, "Cell tangents"): normal, tangential (N/m) and
+/// bending (N m/rad, on the relative rotation θ_j − θ_i). The bonded
+/// linear law's pair springs k_n, k_t; under the parallel bond, a bond adds
+/// its beam, k̄_n A, k̄_s A and k̄_n I, to the contact springs, which count
+/// only while the disks overlap.
+pub fn tangent_stiffness(rve: &crate::Rve, p: usize) -> (f64, f64, f64) {
+    let (kn, kt) = (rve.pairs.kn[p], rve.pairs.kt[p]);
+    if rve.material.law != Law::ParallelBond || rve.pairs.state[p] != PairState::Bonded {
+        return (kn, kt, 0.0);
+    }
+    let (i, j) = (rve.pairs.i[p] as usize, rve.pairs.j[p] as usize);
+    let s = ParallelBond::new(&rve.material).section(rve.parts.radius[i], rve.parts.radius[j]);
+    let touching = if rve.geometry(p).1 > 0.0 { 1.0 } else { 0.0 };
+    (touching * kn + s.kn, touching * kt + s.ks, s.kb)
 }
 
 /// The pair stiffnesses of a contact between disks of radii `ri`, `rj`:
