@@ -68,15 +68,13 @@ pub enum Simd {
 }
 
 impl Simd {
-    /// The fastest kernels this CPU runs (detected at run time).
+    /// The kernels a stepper uses by default: AVX2 where the CPU has it.
+    /// The AVX-512 pass is not chosen by default: on the reference cell
+    /// (Xeon @ 2.0 GHz with AVX-512) it measured 30.9 µs per step against
+    /// 27.6 µs for AVX2 (`examples/kernels.rs`, best of 5 × 1000 steps),
+    /// the eight-pair groups holding a rare pair twice as often.
     pub fn best() -> Simd {
-        if has_avx512() {
-            Simd::Avx512
-        } else if has_avx2() {
-            Simd::Avx2
-        } else {
-            Simd::Off
-        }
+        if has_avx2() { Simd::Avx2 } else { Simd::Off }
     }
 
     /// `self`, or the best the CPU runs below it.
