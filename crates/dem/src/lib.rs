@@ -24,6 +24,7 @@ pub mod packing;
 pub mod particles;
 pub mod prepare;
 pub mod rve;
+mod rve_check;
 pub mod tangent;
 
 pub use cell::PeriodicCell;
