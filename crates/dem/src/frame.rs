@@ -130,9 +130,15 @@ pub fn decode_accepting(
         });
     }
     if version != spec.version && !older.contains(&version) {
+        let mut read: Vec<String> = std::iter::once(LEGACY_VERSION)
+            .chain(older.iter().copied())
+            .chain(std::iter::once(spec.version))
+            .map(|v| v.to_string())
+            .collect();
+        let last = read.pop().unwrap_or_default();
         return Err(format!(
-            "unsupported version {version} (this build reads versions {LEGACY_VERSION} and {})",
-            spec.version
+            "unsupported version {version} (this build reads versions {} and {last})",
+            read.join(", ")
         ));
     }
     if bytes.len() < HEADER_LEN {

@@ -127,6 +127,31 @@ fn checkpoint_bit_flip_is_refused_on_resume() {
     assert_refused(&o, t, &["checkpoint.bin", "checksum mismatch"]);
 }
 
+/// A checkpoint of version 2 (its cells in the layout before the contact
+/// law became a material key) cannot be decoded as the current cells: the
+/// resume is refused by its version, exit 2 naming the file, not as
+/// "corrupt" data or a panic.
+#[test]
+fn version_2_checkpoint_is_refused_by_its_version() {
+    let d = tmpdir("ckv2");
+    let case = case_in(&d, &[], "");
+    let out = d.join("o");
+    let (o, _) = fe2dem_run(&case, &out, &["--stop-after", "1"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let ck = out.join("checkpoint.bin");
+    let b = std::fs::read(&ck).unwrap();
+    assert_eq!(&b[8..12], &3u32.to_le_bytes());
+    let spec = |version| dem::frame::FrameSpec {
+        magic: b"FE2DEMCK",
+        version,
+        what: "fe2dem checkpoint",
+    };
+    let payload = dem::frame::decode(&spec(3), &b, 1 << 32).unwrap().payload;
+    std::fs::write(&ck, dem::frame::encode(&spec(2), &payload, 1)).unwrap();
+    let (o, t) = fe2dem_run(&case, &out, &["--resume"]);
+    assert_refused(&o, t, &["checkpoint.bin", "unsupported version 2"]);
+}
+
 /// A flipped bit in a `.pack` named in `[cell]` or given to `rve info` is
 /// exit 2 naming the file (it used to give a changed stress, exit 0).
 #[test]
@@ -146,7 +171,17 @@ fn pack_bit_flip_is_exit_2_naming_the_file() {
 #[test]
 fn version_1_pack_is_read_with_one_warning() {
     let d = tmpdir("v1");
-    let raw = postcard::to_allocvec(&small_cell()).unwrap();
+    // A version-1 payload has the version-2 layout (before the contact law
+    // became a material key): a shipped cell's.
+    let shipped = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../cases/cells/frictional_400.pack"
+    );
+    let b = std::fs::read(shipped).unwrap();
+    assert_eq!(&b[8..12], &2u32.to_le_bytes(), "{shipped}");
+    let raw = dem::frame::decode_accepting(&dem::packing::PACK_FRAME, &[2], &b, 1 << 30)
+        .unwrap()
+        .payload;
     let mut v1 = b"FE2DEMPK".to_vec();
     v1.extend_from_slice(&1u32.to_le_bytes());
     v1.extend_from_slice(&zstd::encode_all(&raw[..], 3).unwrap());
@@ -685,4 +720,26 @@ fn resume_accepts_newton_edits_and_names_other_changes() {
     assert_eq!(g.lines().count(), 4, "{g}");
     let log = std::fs::read_to_string(out.join("run.log")).unwrap();
     assert!(log.contains("newton.force_tolerance"), "{log}");
+}
+
+#[test]
+fn settle_keys_out_of_range_are_refused_naming_the_key() {
+    refused_edit(
+        "settle_ratio",
+        &[(
+            "force_tolerance = 1e-3",
+            "force_tolerance = 1e-3\nsettle_ratio = 1.5",
+        )],
+        "",
+        &["newton.settle_ratio", "(0, 1)"],
+    );
+    refused_edit(
+        "settle_steps",
+        &[(
+            "force_tolerance = 1e-3",
+            "force_tolerance = 1e-3\nsettle_ratio = 0.01\nsettle_max_steps = 3",
+        )],
+        "",
+        &["newton.settle_max_steps"],
+    );
 }
