@@ -40,7 +40,10 @@ unsafe fn gather4(b: *const Body, ix: [usize; 4]) -> [__m256d; 6] {
 }
 
 /// Checks the lengths of the pair arrays and that every pair index is
-/// below the number of bodies (the SIMD passes index unchecked).
+/// below the number of bodies (the SIMD passes index unchecked). Inlined
+/// into the SIMD passes, so that the max vectorises with their target
+/// features (out of line, it is a scalar loop: 6 % of a step).
+#[inline(always)]
 pub(super) fn check(body: &[Body], acc: &[[f64; 4]], pairs: &PairsMut<'_>) {
     let np = pairs.i.len();
     let n = body.len();
