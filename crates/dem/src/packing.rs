@@ -81,8 +81,16 @@ pub fn rve_from_xyr(
         } else {
             rve.pairs.state[p] = PairState::Frictional;
         }
-        rve.pairs.fs[p] = sign * (line.fs[0] * t[0] + line.fs[1] * t[1]);
+        let fs = sign * (line.fs[0] * t[0] + line.fs[1] * t[1]);
+        rve.pairs.fs[p] = fs;
         rve.pairs.fn_[p] = rve.pairs.kn[p] * delta;
+        if bonded && rve.material.law == crate::material::Law::ParallelBond {
+            // A bond line's forces are the cement's (docs/cli.md, packing
+            // text): the beam carries the shear force and, apart, the
+            // tension; the contact part starts with no shear, inside its
+            // Coulomb cone. (F_s^c, F̄_n, F̄_s, M̄), laws/parallel_bond.rs.
+            rve.pairs.bond[p] = [0.0, rve.pairs.fn_[p].min(0.0), fs, 0.0];
+        }
         Ok(())
     };
     for b in &xyr.bonds {

@@ -13,7 +13,7 @@
 
 mod common;
 
-use common::{cell_of, contract, load_reference, undamped};
+use common::{cell_of, contract, load_reference, relax, undamped};
 use dem::homogenize;
 use dem::laws::{BondedLinear, ContactLaw, Kinematics, PairForce};
 use dem::tangent::{
@@ -311,19 +311,6 @@ fn contact_rules_follow_the_law() {
         contact_stiffness(&rve, p, SlidingRule::Free),
         ContactStiffness::None
     );
-}
-
-/// Runs `rve` with H held until the unbalanced ratio is below `tol`.
-fn relax(rve: &mut Rve, tol: f64) -> u64 {
-    let mut st = Stepper::new();
-    rve.dem.damping = 0.7;
-    let mut steps = 0;
-    while homogenize::unbalanced_ratio(rve) > tol {
-        st.run(rve, 500);
-        steps += 500;
-        assert!(steps < 400_000, "no equilibrium after {steps} steps");
-    }
-    steps
 }
 
 /// Worst relative gap over the directions between the relaxed tangent (plus

@@ -143,3 +143,95 @@ fn bench_dem_last_line() {
     assert_eq!(name, "particle-steps/s");
     assert!(value.parse::<f64>().unwrap() > 0.0);
 }
+
+/// The command exited 0 (else its stderr is the failure message).
+fn assert_success(out: &std::process::Output) {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+fn shipped_material(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../cases/materials")
+        .join(name)
+}
+
+/// `rve import FILE.xyr --material cases/materials/parallel_bond.toml`
+/// makes a parallel-bond cell: the law and the bond keys are the file's,
+/// every `bond` line a parallel bond with its scattered strengths (Pa, not
+/// the bonded linear law's N), and `rve test biaxial` runs on it.
+#[test]
+fn import_with_the_parallel_bond_material() {
+    let d = tmpdir("pbimport");
+    let pack = d.join("pb.pack");
+    let out = bin()
+        .args(["rve", "import"])
+        .arg(reference("packing.xyr"))
+        .arg("--material")
+        .arg(shipped_material("parallel_bond.toml"))
+        .arg("--out")
+        .arg(&pack)
+        .output()
+        .unwrap();
+    assert_success(&out);
+    let rve = dem::packing::decode_pack(&std::fs::read(&pack).unwrap(), "pb.pack").unwrap();
+    assert_eq!(rve.material.law, dem::material::Law::ParallelBond);
+    assert_eq!(rve.material.bond_modulus, 4e9);
+    let bonded: Vec<usize> = (0..rve.pairs.len())
+        .filter(|&p| rve.pairs.state[p] == dem::PairState::Bonded)
+        .collect();
+    assert_eq!(bonded.len(), 1155);
+    // σ̄_c = 1.1e8 Pa with a 10 % scatter: every strength within 6
+    // standard deviations, and not all equal.
+    for &p in &bonded {
+        assert!(
+            (rve.pairs.an[p] / 1.1e8 - 1.0).abs() < 0.6,
+            "{}",
+            rve.pairs.an[p]
+        );
+    }
+    assert!(
+        bonded
+            .iter()
+            .any(|&p| rve.pairs.an[p] != rve.pairs.an[bonded[0]])
+    );
+    let biax = d.join("biax");
+    let out = bin()
+        .args(["rve", "test", "biaxial", "--packing"])
+        .arg(&pack)
+        .args(["--sigma3", "1e6", "--axial-strain", "0.002", "--out"])
+        .arg(&biax)
+        .output()
+        .unwrap();
+    assert_success(&out);
+    assert!(biax.join("curve.csv").exists());
+}
+
+/// A misspelt law is exit 2 naming the key and its line.
+#[test]
+fn unknown_law_is_exit_2_naming_key_and_line() {
+    let d = tmpdir("badlaw");
+    let m = d.join("m.toml");
+    let text = std::fs::read_to_string(shipped_material("parallel_bond.toml")).unwrap();
+    let line = text.lines().position(|l| l.starts_with("law")).unwrap() + 1;
+    std::fs::write(&m, text.replace("\"parallel_bond\"", "\"parallel_bonds\"")).unwrap();
+    let out = bin()
+        .args(["rve", "import"])
+        .arg(reference("packing.xyr"))
+        .arg("--material")
+        .arg(&m)
+        .arg("--out")
+        .arg(d.join("x.pack"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("law") && err.contains(&format!("line {line}")),
+        "{err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+}

@@ -4,7 +4,7 @@
 use dem::io::xyr::read_xyr;
 use dem::material::load_material_file;
 use dem::packing::rve_from_xyr;
-use dem::{DemSettings, Material, Particles, PeriodicCell, Rve};
+use dem::{DemSettings, Material, Particles, PeriodicCell, Rve, Stepper};
 use nalgebra::{Matrix2, Matrix4};
 use std::path::PathBuf;
 
@@ -75,4 +75,18 @@ impl Rng {
         z ^= z >> 31;
         2.0 * ((z >> 11) as f64 / (1u64 << 53) as f64) - 1.0
     }
+}
+
+/// Runs `rve` with H held (damping 0.7) until the unbalanced ratio is
+/// below `tol`; the steps taken.
+pub fn relax(rve: &mut Rve, tol: f64) -> u64 {
+    let mut st = Stepper::new();
+    rve.dem.damping = 0.7;
+    let mut steps = 0;
+    while dem::homogenize::unbalanced_ratio(rve) > tol {
+        st.run(rve, 500);
+        steps += 500;
+        assert!(steps < 400_000, "no equilibrium after {steps} steps");
+    }
+    steps
 }
