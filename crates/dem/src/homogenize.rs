@@ -21,8 +21,8 @@ pub fn stress(rve: &Rve) -> Matrix2<f64> {
         let (l, _) = rve.geometry(p);
         let d = (l[0] * l[0] + l[1] * l[1]).sqrt();
         let (nx, ny) = (l[0] / d, l[1] / d);
-        let (f_n, f_s) = (rve.pairs.fn_[p], rve.pairs.fs[p]);
-        let f = [f_n * nx - f_s * ny, f_n * ny + f_s * nx];
+        let (fx, fy) = crate::kernel::force_on_j(rve.pairs.fn_[p], rve.pairs.fs[p], nx, ny);
+        let f = [fx, fy];
         for a in 0..2 {
             for b in 0..2 {
                 s[(a, b)] += f[a] * l[b];
@@ -46,7 +46,7 @@ pub fn tangent(rve: &Rve) -> Matrix4<f64> {
         let len = (l[0] * l[0] + l[1] * l[1]).sqrt();
         let n = [l[0] / len, l[1] / len];
         let s = [-n[1], n[0]];
-        let (kn, kt) = (rve.pairs.kn[p], rve.pairs.kt[p]);
+        let (kn, kt, _) = crate::laws::tangent_stiffness(rve, p);
         for i in 0..2 {
             for j in 0..2 {
                 for k in 0..2 {

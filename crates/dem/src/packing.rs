@@ -16,9 +16,10 @@ use std::path::Path;
 
 /// First bytes of a `.pack` file.
 pub const PACK_MAGIC: &[u8; 8] = b"FE2DEMPK";
-/// Current `.pack` format version (2: with length and checksum; version 1
-/// files, without, are still read).
-pub const PACK_VERSION: u32 = 2;
+/// Current `.pack` format version (3: the material's contact law and the
+/// pairs' law state; versions 2, with length and checksum, and 1, without,
+/// are still read, as bonded linear cells).
+pub const PACK_VERSION: u32 = 3;
 
 /// Build a cell from an imported packing. Contacts are detected from
 /// overlaps (normal forces from δ); `bond` lines make bonded contacts (also
@@ -80,8 +81,16 @@ pub fn rve_from_xyr(
         } else {
             rve.pairs.state[p] = PairState::Frictional;
         }
-        rve.pairs.fs[p] = sign * (line.fs[0] * t[0] + line.fs[1] * t[1]);
+        let fs = sign * (line.fs[0] * t[0] + line.fs[1] * t[1]);
+        rve.pairs.fs[p] = fs;
         rve.pairs.fn_[p] = rve.pairs.kn[p] * delta;
+        if bonded && rve.material.law == crate::material::Law::ParallelBond {
+            // A bond line's forces are the cement's (docs/cli.md, packing
+            // text): the beam carries the shear force and, apart, the
+            // tension; the contact part starts with no shear, inside its
+            // Coulomb cone. (F_s^c, F̄_n, F̄_s, M̄), laws/parallel_bond.rs.
+            rve.pairs.bond[p] = [0.0, rve.pairs.fn_[p].min(0.0), fs, 0.0];
+        }
         Ok(())
     };
     for b in &xyr.bonds {
@@ -172,9 +181,13 @@ pub fn decode_pack_checked(bytes: &[u8], source: &str) -> Result<(Rve, bool), In
         source: source.to_string(),
         reason,
     };
-    let d = frame::decode(&PACK_FRAME, bytes, PACK_MAX_BYTES).map_err(err)?;
-    let rve: Rve =
-        postcard::from_bytes(&d.payload).map_err(|e| err(format!("corrupt packing data: {e}")))?;
+    let d = frame::decode_accepting(&PACK_FRAME, &[2], bytes, PACK_MAX_BYTES).map_err(err)?;
+    let rve: Result<Rve, _> = if d.version == PACK_VERSION {
+        postcard::from_bytes(&d.payload)
+    } else {
+        crate::io::pack_v2::decode(&d.payload)
+    };
+    let rve = rve.map_err(|e| err(format!("corrupt packing data: {e}")))?;
     validate_embedded(&rve).map_err(err)?;
     Ok((rve, d.checked))
 }

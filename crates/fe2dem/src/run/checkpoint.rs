@@ -12,10 +12,13 @@ use std::io::Write as _;
 use std::path::Path;
 
 /// The checkpoint frame (magic, version, length, checksum; see
-/// [`dem::frame`]). Version 1 files (no checksum) are still read.
+/// [`dem::frame`]). Version 3: the cells carry the material's contact law
+/// and the pairs' law state (`.pack` version 3). Version 2 checkpoints,
+/// whose cells have the earlier layout, are refused by their version
+/// (restart the run); version 1 files (no checksum) are still framed.
 const CHECKPOINT_FRAME: dem::frame::FrameSpec = dem::frame::FrameSpec {
     magic: b"FE2DEMCK",
-    version: 2,
+    version: 3,
     what: "fe2dem checkpoint",
 };
 
