@@ -7,7 +7,7 @@
 //! LAW is `bonded_linear` (default) or `parallel_bond`.
 
 use dem::kernel::Simd;
-use dem::material::{Law, load_material_file};
+use dem::material::{Law, MaterialFile};
 use dem::packing::rve_from_xyr;
 use dem::{Rve, Stepper};
 use nalgebra::Matrix2;
@@ -21,7 +21,10 @@ fn main() {
     let law = args.get(3).map_or("bonded_linear", |s| s.as_str());
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/yade-rve-A");
     let xyr = dem::io::read_xyr(&dir.join("packing.xyr")).expect("reference packing");
-    let mut mat = load_material_file(&dir.join("material.toml")).expect("reference material");
+    let mut mat = MaterialFile::from_toml_str(
+        &std::fs::read_to_string(dir.join("material.toml")).expect("reference material.toml"),
+    )
+    .expect("reference material");
     if law == "parallel_bond" {
         mat.material.law = Law::ParallelBond;
     }

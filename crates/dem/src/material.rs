@@ -2,7 +2,8 @@
 //!
 //! A material file is TOML with two optional tables, `[material]` and `[dem]`;
 //! every key is optional and takes the default documented on its field. Unknown
-//! tables or keys are errors, and every error names the key and its line.
+//! tables or keys are errors ([`MaterialFile::from_toml_str`]): each carries
+//! its TOML span or its key, which the front end places on a line of the file.
 //!
 //! ```toml
 //! [material]
@@ -28,13 +29,10 @@
 //! ```
 //!
 //! Callers with their own TOML (case files that embed `[material]` and `[dem]`)
-//! deserialise [`Material`] / [`DemSettings`] themselves and use
-//! [`toml_error`], [`key_line`] and [`key_error`] to report problems with the
-//! same line numbers.
+//! deserialise [`Material`] / [`DemSettings`] themselves and check them with
+//! their `validate`.
 
-use crate::error::InputError;
 use serde::{Deserialize, Serialize};
-use std::path::Path;
 
 /// Grain and contact properties, the `[material]` table.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -305,244 +303,57 @@ impl MaterialFile {
     }
 }
 
-/// Parses a material file's text. `source` names it in error messages.
-pub fn parse_material_toml(text: &str, source: &str) -> Result<MaterialFile, InputError> {
-    let file: MaterialFile = toml::from_str(text).map_err(|e| toml_error(text, source, &e))?;
-    if let Err((key, reason)) = file.material.validate() {
-        return Err(key_error(text, source, "material", key, reason));
-    }
-    if let Err((key, reason)) = file.dem.validate() {
-        return Err(key_error(text, source, "dem", key, reason));
-    }
-    Ok(file)
+/// Why a material file's text was refused ([`MaterialFile::from_toml_str`]).
+#[derive(Debug)]
+pub enum MaterialFileError {
+    /// TOML syntax, an unknown key or a wrong type (with the span of the
+    /// offending text).
+    Toml(toml::de::Error),
+    /// A value out of range: its table (`material` or `dem`), bare key and
+    /// the reason.
+    Value {
+        /// `material` or `dem`.
+        table: &'static str,
+        /// The bare key, e.g. `density`.
+        key: &'static str,
+        /// What is wrong, in plain words.
+        reason: String,
+    },
 }
 
-/// Reads and parses a material file.
-pub fn load_material_file(path: &Path) -> Result<MaterialFile, InputError> {
-    let text = crate::error::read_text(path)?;
-    parse_material_toml(&text, &path.display().to_string())
-}
-
-/// Splits a TOML key path (`a . "b".c`) into its parts, unquoted.
-fn key_parts(s: &str) -> Vec<String> {
-    s.split('.')
-        .map(|p| {
-            let p = p.trim();
-            let unquoted = p
-                .strip_prefix('"')
-                .and_then(|q| q.strip_suffix('"'))
-                .or_else(|| p.strip_prefix('\'').and_then(|q| q.strip_suffix('\'')));
-            unquoted.unwrap_or(p).to_string()
-        })
-        .collect()
-}
-
-/// What one line of TOML is, for locating keys (a light scan, not a parser).
-enum LineKind {
-    /// A `[table]` or `[[array]]` header, with the table's path.
-    Header(Vec<String>),
-    /// A `key = value` line, with the key's path (relative to the table).
-    Key(Vec<String>),
-    /// Anything else.
-    Other,
-}
-
-fn classify(line: &str) -> LineKind {
-    let t = line.trim_start();
-    if let Some(rest) = t.strip_prefix('[') {
-        let rest = rest.strip_prefix('[').unwrap_or(rest);
-        if let Some(end) = rest.find(']') {
-            return LineKind::Header(key_parts(&rest[..end]));
-        }
-        return LineKind::Other;
-    }
-    if t.is_empty() || t.starts_with('#') {
-        return LineKind::Other;
-    }
-    match t.find('=') {
-        Some(eq) if !t[..eq].trim().is_empty() => LineKind::Key(key_parts(&t[..eq])),
-        _ => LineKind::Other,
-    }
-}
-
-fn table_path(table: &str) -> Vec<String> {
-    if table.trim().is_empty() {
-        Vec::new()
-    } else {
-        key_parts(table)
-    }
-}
-
-/// The 1-based line on which `key` of table `table` is written, e.g.
-/// `key_line(text, "material", "density")`; `table` may be dotted
-/// (`"cell.material"`) or empty for the top level. Dotted keys
-/// (`material.density = …` at the top level) are found too; keys inside
-/// inline tables are not. A light line scan, meant for error messages.
-pub fn key_line(text: &str, table: &str, key: &str) -> Option<usize> {
-    let mut want = table_path(table);
-    want.extend(key_parts(key));
-    let mut current: Vec<String> = Vec::new();
-    for (idx, line) in text.lines().enumerate() {
-        match classify(line) {
-            LineKind::Header(path) => current = path,
-            LineKind::Key(path) => {
-                if current.len() + path.len() == want.len()
-                    && current.iter().chain(path.iter()).eq(want.iter())
-                {
-                    return Some(idx + 1);
-                }
-            }
-            LineKind::Other => {}
-        }
-    }
-    None
-}
-
-/// The 1-based line of the header `[table]` (or of `table = {…}`), if any.
-fn table_line(text: &str, table: &str) -> Option<usize> {
-    let want = table_path(table);
-    if want.is_empty() {
-        return None;
-    }
-    for (idx, line) in text.lines().enumerate() {
-        if let LineKind::Header(path) = classify(line)
-            && path == want
-        {
-            return Some(idx + 1);
-        }
-    }
-    let (last, parent) = want.split_last()?;
-    key_line(text, &parent.join("."), last)
-}
-
-/// A validation error about `key` of `table`, located with [`key_line`]
-/// (falling back to the table's line, else line 1). The error's key is
-/// written with its table, `table.key`.
-pub fn key_error(text: &str, source: &str, table: &str, key: &str, reason: String) -> InputError {
-    let line = key_line(text, table, key)
-        .or_else(|| table_line(text, table))
-        .unwrap_or(1);
-    let full = if table.is_empty() {
-        key.to_string()
-    } else {
-        format!("{table}.{key}")
-    };
-    InputError::Key {
-        source: source.to_string(),
-        key: full,
-        line,
-        reason,
-    }
-}
-
-/// 1-based line containing byte offset `pos` of `text`.
-fn line_of_offset(text: &str, pos: usize) -> usize {
-    let pos = pos.min(text.len());
-    1 + text.as_bytes()[..pos]
-        .iter()
-        .filter(|&&b| b == b'\n')
-        .count()
-}
-
-/// The first `backticked` word of a message.
-fn backticked(msg: &str) -> Option<&str> {
-    let start = msg.find('`')? + 1;
-    let len = msg[start..].find('`')?;
-    Some(&msg[start..start + len])
-}
-
-/// Converts a TOML (syntax or deserialisation) error into an [`InputError`]
-/// with the line taken from the error's span. An unknown key becomes
-/// "unknown key `xyz` in [table]"; a wrong type names the key on that line.
-/// Use it for any TOML deserialised with serde, e.g. case files.
-pub fn toml_error(text: &str, source: &str, err: &toml::de::Error) -> InputError {
-    let msg = err
-        .message()
-        .trim()
-        .replace('\n', "; ")
-        .replace("expected f64", "expected a number");
-    let Some(span) = err.span() else {
-        return InputError::File {
-            source: source.to_string(),
-            reason: msg,
-        };
-    };
-    let line = line_of_offset(text, span.start);
-    // The table in effect on that line, and what the line itself is.
-    let mut current: Vec<String> = Vec::new();
-    let mut this = LineKind::Other;
-    for (idx, l) in text.lines().enumerate() {
-        if idx + 1 == line {
-            this = classify(l);
-            break;
-        }
-        if let LineKind::Header(path) = classify(l) {
-            current = path;
-        }
-    }
-    let table_name = |path: &[String]| {
-        if path.is_empty() {
-            "the top level".to_string()
-        } else {
-            format!("[{}]", path.join("."))
-        }
-    };
-    let line_err = |reason: String| InputError::Line {
-        source: source.to_string(),
-        line,
-        reason,
-    };
-    let unknown = msg
-        .strip_prefix("unknown field")
-        .and_then(backticked)
-        .map(str::to_string);
-    match (this, unknown) {
-        (LineKind::Header(path), Some(name)) => {
-            // An unknown table: `[foo]` (or `[material.foo]`).
-            let parent = &path[..path.len().saturating_sub(1)];
-            let expected = msg.split_once(", expected").map(|x| x.1).unwrap_or("");
-            InputError::Key {
-                source: source.to_string(),
-                key: path.join("."),
-                line,
-                reason: format!(
-                    "unknown table `{name}` in {}; expected{expected}",
-                    table_name(parent)
-                ),
+impl std::fmt::Display for MaterialFileError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            MaterialFileError::Toml(e) => write!(f, "{}", e.message().trim()),
+            MaterialFileError::Value { table, key, reason } => {
+                write!(f, "key `{table}.{key}`: {reason}")
             }
         }
-        (LineKind::Key(path), Some(name)) => {
-            let mut full = current.clone();
-            full.extend(path.iter().cloned());
-            let parent = &full[..full.len().saturating_sub(1)];
-            let expected = msg.split_once(", expected").map(|x| x.1).unwrap_or("");
-            InputError::Key {
-                source: source.to_string(),
-                key: full.join("."),
-                line,
-                reason: format!(
-                    "unknown key `{name}` in {}; expected{expected}",
-                    table_name(parent)
-                ),
-            }
+    }
+}
+
+impl std::error::Error for MaterialFileError {}
+
+impl MaterialFile {
+    /// Parses and validates a material file's text. Errors carry the TOML
+    /// error's span or the key; placing them on a line of the file is the
+    /// front end's job (the CLI's messages name the file, key and line).
+    pub fn from_toml_str(text: &str) -> Result<MaterialFile, MaterialFileError> {
+        let file: MaterialFile = toml::from_str(text).map_err(MaterialFileError::Toml)?;
+        if let Err((key, reason)) = file.material.validate() {
+            return Err(MaterialFileError::Value {
+                table: "material",
+                key,
+                reason,
+            });
         }
-        (LineKind::Key(path), None) => {
-            let mut full = current;
-            full.extend(path);
-            InputError::Key {
-                source: source.to_string(),
-                key: full.join("."),
-                line,
-                reason: msg,
-            }
+        if let Err((key, reason)) = file.dem.validate() {
+            return Err(MaterialFileError::Value {
+                table: "dem",
+                key,
+                reason,
+            });
         }
-        (LineKind::Header(path), None) => InputError::Key {
-            source: source.to_string(),
-            key: path.join("."),
-            line,
-            reason: msg,
-        },
-        (LineKind::Other, Some(name)) => line_err(format!("unknown key `{name}`: {msg}")),
-        (LineKind::Other, None) => line_err(msg),
+        Ok(file)
     }
 }

@@ -7,7 +7,7 @@ use dem::control::{self, ControlError, ServoSettings};
 use dem::homogenize;
 use dem::io::xyr::read_xyr;
 use dem::labtest::{self, BiaxOptions, Lateral, Row};
-use dem::material::load_material_file;
+use dem::material::MaterialFile;
 use dem::packing::rve_from_xyr;
 use dem::prepare::{CellType, Recipe, prepare, random_cloud};
 use dem::{Rve, Stepper};
@@ -103,7 +103,10 @@ fn reference_dir() -> PathBuf {
 fn load_reference() -> Rve {
     let dir = reference_dir();
     let xyr = read_xyr(&dir.join("packing.xyr")).unwrap();
-    let mat = load_material_file(&dir.join("material.toml")).unwrap();
+    let mat = MaterialFile::from_toml_str(
+        &std::fs::read_to_string(dir.join("material.toml")).expect("reference material.toml"),
+    )
+    .unwrap();
     rve_from_xyr(&xyr, mat.material, mat.dem, false, "packing.xyr").unwrap()
 }
 

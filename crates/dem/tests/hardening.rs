@@ -4,7 +4,7 @@
 
 use dem::frame;
 use dem::io::xyr::{XyrPacking, parse_xyr, write_xyr};
-use dem::material::parse_material_toml;
+use dem::material::MaterialFile;
 use dem::packing::{PACK_FRAME, decode_pack, encode_pack};
 use dem::{Rve, Stepper, homogenize};
 use proptest::prelude::*;
@@ -255,7 +255,7 @@ proptest! {
     ]) {
         let (table, k) = key.split_once('.').unwrap_or(("", key));
         let text = if table.is_empty() { format!("{k} = {value}\n") } else { format!("[{table}]\n{k} = {value}\n") };
-        if let Ok(m) = parse_material_toml(&text, "f.toml") {
+        if let Ok(m) = MaterialFile::from_toml_str(&text) {
             prop_assert!(m.validate().is_ok());
         }
     }

@@ -9,7 +9,7 @@ mod common;
 use common::{contract, reference_dir, relax};
 use dem::homogenize;
 use dem::io::xyr::read_xyr;
-use dem::material::{Law, load_material_file};
+use dem::material::{Law, MaterialFile};
 use dem::packing::rve_from_xyr;
 use dem::tangent::{RelaxedTangent, SlidingRule, TangentCache};
 use dem::{Rve, Stepper};
@@ -21,7 +21,10 @@ use nalgebra::Matrix2;
 fn pb_reference() -> Rve {
     let dir = reference_dir();
     let xyr = read_xyr(&dir.join("packing.xyr")).expect("reference packing");
-    let mut mat = load_material_file(&dir.join("material.toml")).expect("reference material");
+    let mut mat = MaterialFile::from_toml_str(
+        &std::fs::read_to_string(dir.join("material.toml")).expect("reference material.toml"),
+    )
+    .expect("reference material");
     let m = &mut mat.material;
     m.law = Law::ParallelBond;
     m.bond_radius = 1.0;

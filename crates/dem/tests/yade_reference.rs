@@ -8,7 +8,7 @@
 
 use dem::homogenize;
 use dem::io::xyr::read_xyr;
-use dem::material::load_material_file;
+use dem::material::MaterialFile;
 use dem::packing::rve_from_xyr;
 use dem::{Rve, Stepper};
 use nalgebra::Matrix2;
@@ -21,7 +21,10 @@ fn reference_dir() -> PathBuf {
 fn load_reference() -> Rve {
     let dir = reference_dir();
     let xyr = read_xyr(&dir.join("packing.xyr")).expect("reference packing");
-    let mat = load_material_file(&dir.join("material.toml")).expect("reference material");
+    let mat = MaterialFile::from_toml_str(
+        &std::fs::read_to_string(dir.join("material.toml")).expect("reference material.toml"),
+    )
+    .expect("reference material");
     rve_from_xyr(&xyr, mat.material, mat.dem, false, "packing.xyr").expect("import")
 }
 

@@ -14,7 +14,8 @@ pub const BUILTIN_CELL: &str = "builtin:yade-rve-A";
 /// The built-in reference cell.
 pub fn reference_cell() -> anyhow::Result<Rve> {
     let xyr = dem::io::parse_xyr(REFERENCE_XYR, "reference packing.xyr")?;
-    let mat = dem::material::parse_material_toml(REFERENCE_MATERIAL, "reference material.toml")?;
+    let mat =
+        crate::toml_lines::parse_material_toml(REFERENCE_MATERIAL, "reference material.toml")?;
     Ok(dem::packing::rve_from_xyr(
         &xyr,
         mat.material,

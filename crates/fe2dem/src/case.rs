@@ -15,7 +15,8 @@
 //! [output]                        # every, checkpoint_every, history_points, snapshot_points, snapshot_every
 //! ```
 
-use dem::material::{DemSettings, Material, toml_error};
+use crate::toml_lines::toml_error;
+use dem::material::{DemSettings, Material};
 use multiscale::heterogeneity::Heterogeneity;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -377,7 +378,7 @@ pub const MAX_CUTS: usize = 20;
 /// A case-file error: names the file, the key and its line.
 fn key_err(text: &str, source: &str, table: &str, key: &str, reason: String) -> anyhow::Error {
     crate::commands::BadInput(
-        dem::material::key_error(text, source, table, key, reason).to_string(),
+        crate::toml_lines::key_error(text, source, table, key, reason).to_string(),
     )
     .into()
 }

@@ -25,3 +25,4 @@ pub mod packing;
 pub mod report;
 pub mod resume;
 pub mod run;
+pub mod toml_lines;

@@ -3,17 +3,18 @@
 //! adopted from the packing unless it sets one.
 
 use crate::error::bad;
+use crate::toml_lines::key_line;
 use anyhow::Context;
 use dem::Rve;
 use dem::error::InputError;
-use dem::material::{MaterialFile, key_line};
+use dem::material::MaterialFile;
 use std::path::Path;
 
 /// Read a material file; if it does not set `material.thickness`, adopt
 /// `thickness` (the packing's) so that only an explicit mismatch is an error.
 pub fn read_material(path: &Path, thickness: Option<f64>) -> anyhow::Result<MaterialFile> {
     let text = dem::error::read_text(path)?;
-    let mut m = dem::material::parse_material_toml(&text, &path.display().to_string())?;
+    let mut m = crate::toml_lines::parse_material_toml(&text, &path.display().to_string())?;
     if let Some(t) = thickness
         && key_line(&text, "material", "thickness").is_none()
     {

@@ -2,7 +2,7 @@
 #![allow(dead_code)]
 
 use dem::io::xyr::read_xyr;
-use dem::material::load_material_file;
+use dem::material::MaterialFile;
 use dem::packing::rve_from_xyr;
 use dem::{DemSettings, Material, Particles, PeriodicCell, Rve, Stepper};
 use nalgebra::{Matrix2, Matrix4};
@@ -17,7 +17,10 @@ pub fn reference_dir() -> PathBuf {
 pub fn load_reference() -> Rve {
     let dir = reference_dir();
     let xyr = read_xyr(&dir.join("packing.xyr")).expect("reference packing");
-    let mat = load_material_file(&dir.join("material.toml")).expect("reference material");
+    let mat = MaterialFile::from_toml_str(
+        &std::fs::read_to_string(dir.join("material.toml")).expect("reference material.toml"),
+    )
+    .expect("reference material");
     rve_from_xyr(&xyr, mat.material, mat.dem, false, "packing.xyr").expect("import")
 }
 

@@ -1,17 +1,15 @@
 //! Material table (TOML): defaults, the reference file, and error messages.
 
 use dem::error::InputError;
-use dem::material::{
-    DemSettings, Material, MaterialFile, key_line, load_material_file, parse_material_toml,
-};
+use dem::material::{DemSettings, Material, MaterialFile};
+use fe2dem::toml_lines::{key_line, load_material_file, parse_material_toml};
 use std::path::PathBuf;
 
 fn reference_file(name: &str) -> Option<PathBuf> {
-    // The YADE reference data supplied with the project brief live in the
-    // repository (tests/data/yade-rve-A), so that
-    // these tests always run (never skip) on a fresh clone.
+    // The YADE reference cell ships with the binary (assets/yade-rve-A), so
+    // that these tests always run (never skip) on a fresh clone.
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data/yade-rve-A")
+        .join("assets/yade-rve-A")
         .join(name);
     assert!(p.is_file(), "reference file {} missing", p.display());
     Some(p)
