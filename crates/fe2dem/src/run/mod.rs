@@ -141,6 +141,22 @@ pub fn noise_probe(
 
 /// Run a case into `opts.out`.
 pub fn run_case(case: Case, opts: &RunOptions) -> anyhow::Result<RunSummary> {
+    run_case_with(case, opts, &mut |_, _| true)
+}
+
+/// Called after every load step of a run, its outputs written, with the
+/// step's row and the run's number of load steps; `false` stops the run
+/// there, with a checkpoint of that step written (as `--resume` continues
+/// it). Not called by an `[elastic]` check.
+pub type AfterStep<'a> = dyn FnMut(&StepRow, usize) -> bool + Send + 'a;
+
+/// [`run_case`], calling `after_step` after every load step (the Python
+/// module's progress callback and Ctrl-C).
+pub fn run_case_with(
+    case: Case,
+    opts: &RunOptions,
+    after_step: &mut AfterStep<'_>,
+) -> anyhow::Result<RunSummary> {
     let pool = {
         let mut b = rayon::ThreadPoolBuilder::new();
         if let Some(n) = opts.threads {
@@ -151,11 +167,15 @@ pub fn run_case(case: Case, opts: &RunOptions) -> anyhow::Result<RunSummary> {
         }
         b.build()?
     };
-    pool.install(|| run_in_pool(case, opts))
+    pool.install(|| run_in_pool(case, opts, after_step))
 }
 
 /// Runs the case inside the run's thread pool.
-fn run_in_pool(case: Case, opts: &RunOptions) -> anyhow::Result<RunSummary> {
+fn run_in_pool(
+    case: Case,
+    opts: &RunOptions,
+    after_step: &mut AfterStep<'_>,
+) -> anyhow::Result<RunSummary> {
     let out = &opts.out;
     if let Some(e) = case.elastic.clone() {
         prepare_out_dir(out, opts)?;
@@ -264,7 +284,19 @@ fn run_in_pool(case: Case, opts: &RunOptions) -> anyhow::Result<RunSummary> {
             break;
         }
         let row = stepping.load_step(&mut run, &mut files)?;
+        let go_on = after_step(&row, total);
+        let step = row.step;
         summary.rows.push(row);
+        if !go_on && !run.finished() {
+            if stepping.last_checkpoint != Some(step) {
+                files.checkpoint(&run)?;
+                stepping.last_checkpoint = Some(step);
+            }
+            stepping.log.line(&format!(
+                "stopped after load step {step} as the caller asked; the checkpoint of step {step} is kept (continue with --resume)"
+            ));
+            break;
+        }
     }
     let Stepping {
         mut log,

@@ -7,7 +7,9 @@ use crate::output::plot::{Chart, Series};
 use dem::labtest;
 use std::path::Path;
 
-pub(super) fn biax_options(a: &BiaxArgs) -> anyhow::Result<labtest::BiaxOptions> {
+/// The options of `rve test biaxial` from its arguments, checked (the
+/// packing, output folder and hydrostatic curve are not looked at).
+pub fn biax_options(a: &BiaxArgs) -> anyhow::Result<labtest::BiaxOptions> {
     let fixed = match a.lateral.as_deref() {
         None | Some("servo") | Some("stress") => false,
         Some("fixed") => true,

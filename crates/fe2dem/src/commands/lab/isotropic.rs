@@ -16,7 +16,9 @@ pub(super) fn write_curve(dir: &Path, rows: &[labtest::Row]) -> anyhow::Result<(
         .with_context(|| format!("writing {}", path.display()))
 }
 
-pub(super) fn isotropic(a: IsoArgs) -> anyhow::Result<()> {
+/// The options of `rve test isotropic` from its arguments, checked (the
+/// packing and output folder are not looked at).
+pub fn iso_options(a: &IsoArgs) -> anyhow::Result<labtest::IsoOptions> {
     if !(a.p_max > 0.0 && a.p_max.is_finite()) {
         return Err(bad(format!(
             "--p-max must be a positive pressure in Pa, found {}",
@@ -26,7 +28,6 @@ pub(super) fn isotropic(a: IsoArgs) -> anyhow::Result<()> {
     if a.increments == 0 {
         return Err(bad("--increments must be at least 1"));
     }
-    let mut rve = load_packing(&a.packing.packing, a.packing.material.as_deref())?;
     let mut o = labtest::IsoOptions::new(a.p_max);
     o.increments = a.increments;
     o.knee_offset = a.knee_offset;
@@ -35,6 +36,12 @@ pub(super) fn isotropic(a: IsoArgs) -> anyhow::Result<()> {
     o.servo.max_rate = a.max_rate;
     o.servo.max_steps = a.max_steps;
     o.servo.validate().map_err(bad)?;
+    Ok(o)
+}
+
+pub(super) fn isotropic(a: IsoArgs) -> anyhow::Result<()> {
+    let o = iso_options(&a)?;
+    let mut rve = load_packing(&a.packing.packing, a.packing.material.as_deref())?;
     let res = labtest::isotropic(&mut rve, &o, &mut |m| tracing::info!("{m}"));
     write_curve(&a.out, &res.rows)?;
     let n0 = res.rows[0].porosity;
@@ -69,7 +76,7 @@ pub(super) fn isotropic(a: IsoArgs) -> anyhow::Result<()> {
 
 /// The (p, porosity) rows of a hydrostatic curve (`--hydrostatic`): at
 /// least two.
-pub(super) fn read_hydrostatic(path: &Path) -> anyhow::Result<Vec<(f64, f64)>> {
+pub fn read_hydrostatic(path: &Path) -> anyhow::Result<Vec<(f64, f64)>> {
     let out = crate::output::csv::read_two_columns(
         path,
         ("p", "porosity"),
@@ -83,7 +90,7 @@ pub(super) fn read_hydrostatic(path: &Path) -> anyhow::Result<Vec<(f64, f64)>> {
 
 /// A hydrostatic reference must start at or below σ3 (within the servo's
 /// tolerance, 1e-3).
-pub(super) fn check_reference_start(h: &[(f64, f64)], s3: f64) -> anyhow::Result<()> {
+pub fn check_reference_start(h: &[(f64, f64)], s3: f64) -> anyhow::Result<()> {
     let start = h.iter().map(|r| r.0).fold(f64::INFINITY, f64::min);
     if start > s3 * (1.0 + 1e-3) + 1.0 {
         return Err(bad(format!(

@@ -8,7 +8,9 @@ mod prepare;
 #[cfg(test)]
 mod tests;
 
+pub use biaxial::biax_options;
 pub use envelope::envelope;
+pub use isotropic::{check_reference_start, iso_options, read_hydrostatic};
 pub use prepare::prepare;
 
 use crate::output::plot::{Chart, line_chart};
