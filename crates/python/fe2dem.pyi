@@ -8,6 +8,7 @@ of the call).
 from __future__ import annotations
 
 import os
+import pathlib
 from typing import Any, Callable, Literal, Optional, Sequence, Union
 
 import numpy as np
@@ -171,7 +172,7 @@ class Run:
 
     def __init__(self, out: _Path) -> None: ...
     @property
-    def out(self) -> str: ...
+    def out(self) -> pathlib.Path: ...
     @property
     def wall_seconds(self) -> Optional[float]: ...
     def global_table(self) -> dict[str, np.ndarray]:
@@ -185,5 +186,5 @@ class Run:
     def history(self, gp: int) -> dict[str, np.ndarray]:
         """history/gp_G.csv."""
     def history_points(self) -> list[int]: ...
-    def report(self) -> str:
+    def report(self) -> pathlib.Path:
         """Write figures and report.md; returns the path of report.md."""

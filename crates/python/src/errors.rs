@@ -85,10 +85,8 @@ pub fn case_err(py: Python<'_>, e: anyhow::Error, source: &str, file: bool) -> P
             }
         } else if let Some(r) = rest.strip_prefix(':') {
             let digits: String = r.chars().take_while(|c| c.is_ascii_digit()).collect();
-            if !digits.is_empty() {
-                line = digits.parse::<usize>().ok();
-                reason = r[digits.len()..].trim_start_matches(':').trim().to_string();
-            }
+            line = digits.parse::<usize>().ok();
+            reason = r[digits.len()..].trim_start_matches(':').trim().to_string();
         }
     }
     if key.is_none() {

@@ -116,7 +116,7 @@ pub fn run(
             .name("fe2dem-run".into())
             .spawn(move || {
                 let mut after = |row: &StepRow, total: usize| {
-                    let _ = tx.send((row.clone(), total));
+                    let _ = tx.send((*row, total));
                     !stop.load(Ordering::SeqCst)
                 };
                 run_case_with(lib_case, &opts, &mut after)
@@ -297,7 +297,7 @@ impl Run {
     }
 
     /// Write the report (figures and report.md, as ``fe2dem report``);
-    /// returns the path of report.md.
+    /// returns the path of report.md (a ``pathlib.Path``).
     fn report(&self, py: Python<'_>) -> PyResult<PathBuf> {
         let out = self.out.clone();
         let s = py

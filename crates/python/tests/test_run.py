@@ -128,6 +128,11 @@ def test_case_errors_carry_key_and_line(tiny_case, tmp_path):
     table["loading"]["strain_per_step"] = object()
     with pytest.raises(fe2dem.CaseError, match="loading.strain_per_step"):
         fe2dem.Case(table)
+    del table["cell"]
+    table["loading"]["strain_per_step"] = 1e-3
+    with pytest.raises(fe2dem.CaseError) as e:
+        fe2dem.Case(table)
+    assert str(e.value).count("case dict") == 1 and "[cell] table" in str(e.value)
     with pytest.raises(ValueError, match="case"):
         fe2dem.run(42)
     with pytest.raises(ValueError, match="threads"):
