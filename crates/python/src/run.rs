@@ -2,11 +2,12 @@
 //! (`fe2dem::run::run_case_with`) and its output folder.
 //!
 //! The run steps on its own thread with the GIL released; the calling
-//! thread waits for its load steps, calls the progress callback after
-//! each and checks for Ctrl-C every 0.1 s. Ctrl-C (or an exception in
-//! the callback) asks the run to stop after the load step in progress;
-//! that step's outputs and a checkpoint of it are written, then the
-//! exception is raised. `fe2dem.run(case, out=..., resume=True)` (or
+//! thread waits for its load steps and checks for Ctrl-C every 0.1 s.
+//! After each load step the run waits while the calling thread runs the
+//! progress callback, then goes on or stops: Ctrl-C stops it after the
+//! load step in progress, an exception in the callback after the step it
+//! was called for; that step's outputs and a checkpoint of it are
+//! written, then the exception is raised. `fe2dem.run(case, out=..., resume=True)` (or
 //! `fe2dem run CASE --out ... --resume`) continues it.
 
 use crate::case::Case;
@@ -19,8 +20,6 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::Duration;
 
@@ -108,16 +107,16 @@ pub fn run(
         force,
         case_source: source,
     };
-    let stop = Arc::new(AtomicBool::new(false));
+    // After each load step the run thread sends its row and waits for the
+    // answer: go on, or stop (Ctrl-C, or the callback raised for this step).
     let (tx, rx) = mpsc::channel::<(StepRow, usize)>();
+    let (ack_tx, ack_rx) = mpsc::channel::<bool>();
     let worker = {
-        let stop = Arc::clone(&stop);
         std::thread::Builder::new()
             .name("fe2dem-run".into())
             .spawn(move || {
-                let mut after = |row: &StepRow, total: usize| {
-                    let _ = tx.send((*row, total));
-                    !stop.load(Ordering::SeqCst)
+                let mut after = move |row: &StepRow, total: usize| {
+                    tx.send((*row, total)).is_ok() && ack_rx.recv().unwrap_or(false)
                 };
                 run_case_with(lib_case, &opts, &mut after)
             })
@@ -140,9 +139,15 @@ pub fn run(
                     let r = step_dict(py, &row, total).and_then(|d| cb.call1(py, (d,)));
                     if let Err(e) = r {
                         pending = Some(e);
-                        stop.store(true, Ordering::SeqCst);
                     }
                 }
+                if pending.is_none()
+                    && let Err(e) = py.check_signals()
+                {
+                    pending = Some(e);
+                }
+                let _ = ack_tx.send(pending.is_none());
+                continue;
             }
             Err(mpsc::RecvTimeoutError::Timeout) => {}
             Err(mpsc::RecvTimeoutError::Disconnected) => break,
@@ -151,7 +156,6 @@ pub fn run(
             && let Err(e) = py.check_signals()
         {
             pending = Some(e);
-            stop.store(true, Ordering::SeqCst);
         }
     }
     let result = py.detach(|| worker.join());

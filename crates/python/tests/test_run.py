@@ -45,8 +45,7 @@ def test_run_writes_the_clis_files(cli, tiny_case, tmp_path):
 
 
 def test_dict_case_is_the_file_case(tiny_case):
-    import tomllib  # Python >= 3.11; the case is then written as a dict by hand below
-
+    tomllib = pytest.importorskip("tomllib", reason="tomllib is Python >= 3.11")
     path = tiny_case(steps=2)
     table = tomllib.loads(path.read_text())
     c = fe2dem.Case(table)
@@ -113,8 +112,7 @@ def test_case_errors_carry_key_and_line(tiny_case, tmp_path):
         fe2dem.Case.from_toml(bad)
     assert "nxx" in str(e.value) and e.value.line == line
     # The same checks for a dict, without a line.
-    import tomllib
-
+    tomllib = pytest.importorskip("tomllib", reason="tomllib is Python >= 3.11")
     table = tomllib.loads(text)
     table["specimen"]["nx"] = 0
     with pytest.raises(fe2dem.CaseError) as e:
