@@ -13,6 +13,7 @@
 //! Conventions: the FEM side is tension positive; every output here
 //! ([`GaussPointOutput`], [`StepRow`]) is compression positive.
 
+pub mod cell_options;
 pub mod driver;
 pub mod error;
 pub mod heterogeneity;

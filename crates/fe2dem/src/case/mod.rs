@@ -21,6 +21,9 @@ use multiscale::heterogeneity::Heterogeneity;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+mod newton;
+pub use newton::*;
+
 /// A whole case file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -160,186 +163,6 @@ pub struct ElasticTable {
     pub poisson: f64,
 }
 
-/// `[newton]`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct NewtonTable {
-    /// `criterion`: "displacement" (‖δu‖/‖Δu‖, the original's), "force", "both"
-    /// (each below its tolerance) or "either" (one of them below its tolerance).
-    pub criterion: CriterionKind,
-    /// `tolerance` of the displacement ratio (default 1e-2, the original's).
-    pub tolerance: f64,
-    /// `force_tolerance` of the force ratio (default 1e-2).
-    pub force_tolerance: f64,
-    /// `max_iterations` per (sub-)step before it is cut (default 40: the
-    /// steps in which a band forms take 15–30; `docs/newton_study.md`).
-    pub max_iterations: usize,
-    /// `max_cuts`: the smallest sub-step is 2^−max_cuts of a step (default 4).
-    pub max_cuts: usize,
-    /// `aitken`: Aitken relaxation of the Newton corrections (default true:
-    /// the cells' affine tangent is several times stiffer than the cells
-    /// after yield, and the plain iteration then crawls).
-    pub aitken: bool,
-    /// `accept_unconverged`: at the smallest sub-step, accept an iterate that
-    /// did not converge instead of stopping (as the original code goes on
-    /// after its iteration limit). Default false. Each acceptance is a
-    /// warning in run.log and counted in global.csv's `unconverged` column.
-    pub accept_unconverged: bool,
-    /// `tangent`: the tangent the Newton iterations assemble (see
-    /// `docs/model.md`, "Cell tangents"):
-    /// - "relaxed" (default): each cell's contact network with its disks'
-    ///   fluctuations condensed out (the quasi-static stiffness);
-    /// - "affine" (alias "material", the original code's): every contact at
-    ///   k_n and k_t, no disk relaxes;
-    /// - "blend": (1 − blend_weight)·relaxed + blend_weight·affine;
-    /// - "fd": finite differences of each cell's own response (3 extra cell
-    ///   evaluations per Gauss point, once per sub-step attempt or every
-    ///   iteration, `tangent_every`);
-    /// - "secant": Broyden updates per Gauss point over the affine tangent.
-    pub tangent: TangentKind,
-    /// `sliding`: tangential stiffness of sliding contacts in the relaxed
-    /// tangent: "free" (none; symmetric) or "coulomb" (the consistent slider
-    /// dF_s = ±tan φ dF_n; unsymmetric). Default "free".
-    pub sliding: SlidingKind,
-    /// `blend_weight`: weight of the affine tangent in "blend", in [0, 1]
-    /// (default 0.15).
-    pub blend_weight: f64,
-    /// `fd_perturbation`: the finite-difference step as a fraction of the
-    /// Gauss point's max|∇Δu_ij|, in (1e-6, 1] (default 0.1).
-    pub fd_perturbation: f64,
-    /// `tangent_every`: "iteration" (the relaxed, blend or FD tangent is
-    /// recomputed at every evaluation; default: past the peak it leaves 4
-    /// demo steps above 1e-2 against 9 for "attempt") or "attempt" (the
-    /// tangent of the first iteration of a sub-step is reused by its later
-    /// iterations: cheaper per iteration).
-    pub tangent_every: FdEvery,
-    /// `step_rule`: DEM steps per cell evaluation: "per_iteration"
-    /// (n = max(⌊steps_per_strain·max|∇Δu|⌋, 2) from every iterate) or
-    /// "per_attempt" (n fixed per cell from the first iteration of a sub-step;
-    /// re-fixed only where the increment has more than doubled). Default
-    /// "per_attempt".
-    pub step_rule: StepRuleKind,
-    /// `settle_ratio`: when a (sub-)step converges, every cell goes on
-    /// stepping with its shape held until its unbalanced-force ratio is at
-    /// most this (checked every 10 steps), so that the next step starts from
-    /// cells near static equilibrium (`docs/model.md`, "Coupling"). 0 turns
-    /// it off; otherwise in (0, 1).
-    pub settle_ratio: f64,
-    /// `settle_max_steps`: at most this many settling steps per cell and
-    /// converged (sub-)step (default 5000), in [10, 1e7].
-    pub settle_max_steps: u64,
-    /// `line_search`: backtrack when a full correction increases ‖R‖ (at
-    /// most 2 extra evaluations). Default false.
-    pub line_search: bool,
-    /// `secant_floor`: the secant stiffness along a probed direction is kept
-    /// at or above this fraction of the base tangent's (default 0.05;
-    /// negative values let the secant follow a softening cell).
-    pub secant_floor: f64,
-    /// `secant_base`: the cell tangent the secant updates start from and
-    /// floor against: "affine" (default) or "relaxed".
-    pub secant_base: SecantBase,
-    /// `secant_min_step`: a probe shorter than this fraction of |∇Δu| does not
-    /// update the secant (default 0.1: shorter ones measure DEM noise).
-    pub secant_min_step: f64,
-}
-
-/// Tangent of the Newton iterations.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum TangentKind {
-    /// The cells' affine tangent ("material" is accepted for it).
-    #[serde(alias = "material")]
-    Affine,
-    /// The relaxed (condensed) tangent.
-    Relaxed,
-    /// Relaxed and affine blended.
-    Blend,
-    /// Finite differences of the cells' response.
-    Fd,
-    /// Broyden secant updates per Gauss point.
-    Secant,
-}
-
-/// Base tangent of the secant updates.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum SecantBase {
-    /// The affine tangent.
-    Affine,
-    /// The relaxed tangent.
-    Relaxed,
-}
-
-/// Sliding contacts in the relaxed tangent.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum SlidingKind {
-    /// No tangential stiffness.
-    Free,
-    /// The consistent Coulomb slider.
-    Coulomb,
-}
-
-/// When the relaxed, blend or FD tangent is recomputed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum FdEvery {
-    /// Once per sub-step attempt.
-    Attempt,
-    /// At every evaluation.
-    Iteration,
-}
-
-/// DEM step count rule.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum StepRuleKind {
-    /// From every iterate.
-    PerIteration,
-    /// Fixed per sub-step attempt.
-    PerAttempt,
-}
-
-impl Default for NewtonTable {
-    fn default() -> Self {
-        Self {
-            criterion: CriterionKind::Force,
-            tolerance: 1e-2,
-            force_tolerance: 1e-2,
-            max_iterations: 40,
-            max_cuts: 4,
-            aitken: true,
-            accept_unconverged: false,
-            tangent: TangentKind::Relaxed,
-            sliding: SlidingKind::Free,
-            blend_weight: 0.15,
-            fd_perturbation: 0.1,
-            tangent_every: FdEvery::Iteration,
-            step_rule: StepRuleKind::PerAttempt,
-            settle_ratio: 0.0,
-            settle_max_steps: 5000,
-            line_search: false,
-            secant_floor: 0.05,
-            secant_base: SecantBase::Affine,
-            secant_min_step: 0.1,
-        }
-    }
-}
-
-/// Convergence criteria.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum CriterionKind {
-    /// ‖δu‖/‖Δu‖ < tolerance.
-    Displacement,
-    /// ‖R‖/‖f‖ < force_tolerance.
-    Force,
-    /// Both.
-    Both,
-    /// Either ratio below its tolerance.
-    Either,
-}
-
 /// `[output]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -368,15 +191,14 @@ impl Default for OutputTable {
     }
 }
 
-/// Smallest Newton tolerance: a ratio below it is below double precision.
-pub const MIN_TOLERANCE: f64 = 1e-14;
-/// Most Newton iterations per (sub-)step.
-pub const MAX_ITERATIONS: usize = 1000;
-/// Deepest step cutting (the smallest sub-step is 2^−20 of a step).
-pub const MAX_CUTS: usize = 20;
-
 /// A case-file error: names the file, the key and its line.
-fn key_err(text: &str, source: &str, table: &str, key: &str, reason: String) -> anyhow::Error {
+pub(crate) fn key_err(
+    text: &str,
+    source: &str,
+    table: &str,
+    key: &str,
+    reason: String,
+) -> anyhow::Error {
     crate::commands::BadInput(
         crate::toml_lines::key_error(text, source, table, key, reason).to_string(),
     )
@@ -588,103 +410,7 @@ impl Case {
         {
             self.check_inside(text, source, "heterogeneity", "points", points)?;
         }
-        let n = &self.newton;
-        if !(n.tolerance.is_finite() && n.tolerance > 0.0 && n.tolerance < 1.0) {
-            return Err(key_err(
-                text,
-                source,
-                "newton",
-                "tolerance",
-                format!("must be in (0, 1), found {:?}", n.tolerance),
-            ));
-        }
-        if !(n.force_tolerance.is_finite() && n.force_tolerance > 0.0 && n.force_tolerance < 1.0) {
-            return Err(key_err(
-                text,
-                source,
-                "newton",
-                "force_tolerance",
-                format!("must be in (0, 1), found {:?}", n.force_tolerance),
-            ));
-        }
-        if !(n.secant_floor.is_finite() && (-1.0..=1.0).contains(&n.secant_floor)) {
-            return Err(key_err(
-                text,
-                source,
-                "newton",
-                "secant_floor",
-                format!("must be in [-1, 1], found {:?}", n.secant_floor),
-            ));
-        }
-        if !(n.secant_min_step.is_finite() && (0.0..1.0).contains(&n.secant_min_step)) {
-            return Err(key_err(
-                text,
-                source,
-                "newton",
-                "secant_min_step",
-                format!("must be in [0, 1), found {:?}", n.secant_min_step),
-            ));
-        }
-        if !(n.blend_weight.is_finite() && (0.0..=1.0).contains(&n.blend_weight)) {
-            return Err(key_err(
-                text,
-                source,
-                "newton",
-                "blend_weight",
-                format!("must be in [0, 1], found {}", n.blend_weight),
-            ));
-        }
-        if let Err((key, reason)) = self.cell_options().validate() {
-            return Err(key_err(text, source, "newton", key, reason));
-        }
-        if n.tolerance < MIN_TOLERANCE {
-            return Err(key_err(
-                text,
-                source,
-                "newton",
-                "tolerance",
-                format!(
-                    "must be at least {MIN_TOLERANCE:e} (a ratio below double precision), found {:?}",
-                    n.tolerance
-                ),
-            ));
-        }
-        if n.force_tolerance < MIN_TOLERANCE {
-            return Err(key_err(
-                text,
-                source,
-                "newton",
-                "force_tolerance",
-                format!(
-                    "must be at least {MIN_TOLERANCE:e} (a ratio below double precision), found {:?}",
-                    n.force_tolerance
-                ),
-            ));
-        }
-        if n.max_iterations == 0 || n.max_iterations > MAX_ITERATIONS {
-            return Err(key_err(
-                text,
-                source,
-                "newton",
-                "max_iterations",
-                format!(
-                    "must be in 1..={MAX_ITERATIONS}, found {}",
-                    n.max_iterations
-                ),
-            ));
-        }
-        if n.max_cuts > MAX_CUTS {
-            return Err(key_err(
-                text,
-                source,
-                "newton",
-                "max_cuts",
-                format!(
-                    "must be in 0..={MAX_CUTS} (the smallest sub-step is 2^-max_cuts of a step), found {}",
-                    n.max_cuts
-                ),
-            ));
-        }
+        self.newton.validate(text, source)?;
         let o = &self.output;
         for (key, v) in [
             ("every", o.every),
@@ -760,78 +486,12 @@ impl Case {
 
     /// The Newton settings for the FEM solver.
     pub fn newton_settings(&self) -> fem::NewtonSettings {
-        let n = &self.newton;
-        let criterion = match n.criterion {
-            CriterionKind::Displacement => fem::Criterion::Displacement { tol: n.tolerance },
-            CriterionKind::Force => fem::Criterion::Force {
-                tol: n.force_tolerance,
-            },
-            CriterionKind::Both => fem::Criterion::Both {
-                displacement: n.tolerance,
-                force: n.force_tolerance,
-            },
-            CriterionKind::Either => fem::Criterion::Either {
-                displacement: n.tolerance,
-                force: n.force_tolerance,
-            },
-        };
-        fem::NewtonSettings {
-            criterion,
-            max_iterations: n.max_iterations,
-            max_cuts: n.max_cuts,
-            aitken: n.aitken,
-            accept_unconverged: n.accept_unconverged,
-            tangent: match n.tangent {
-                TangentKind::Secant => fem::Tangent::Secant {
-                    floor: n.secant_floor,
-                    min_step: n.secant_min_step,
-                },
-                _ => fem::Tangent::Material,
-            },
-            line_search: n.line_search,
-            ..Default::default()
-        }
+        self.newton.settings()
     }
 
     /// How the cells are evaluated (tangent and DEM step rule).
     pub fn cell_options(&self) -> multiscale::CellOptions {
-        use multiscale::{CellTangent, StepRule};
-        let n = &self.newton;
-        let sliding = match n.sliding {
-            SlidingKind::Free => dem::tangent::SlidingRule::Free,
-            SlidingKind::Coulomb => dem::tangent::SlidingRule::Coulomb,
-        };
-        multiscale::CellOptions {
-            tangent: match n.tangent {
-                TangentKind::Affine => CellTangent::Affine,
-                TangentKind::Secant if n.secant_base == SecantBase::Affine => CellTangent::Affine,
-                TangentKind::Secant => CellTangent::Relaxed {
-                    sliding,
-                    per_iteration: n.tangent_every == FdEvery::Iteration,
-                },
-                TangentKind::Relaxed => CellTangent::Relaxed {
-                    sliding,
-                    per_iteration: n.tangent_every == FdEvery::Iteration,
-                },
-                TangentKind::Blend => CellTangent::Blend {
-                    sliding,
-                    weight: n.blend_weight,
-                    per_iteration: n.tangent_every == FdEvery::Iteration,
-                },
-                TangentKind::Fd => CellTangent::FiniteDifference {
-                    perturbation: n.fd_perturbation,
-                    per_iteration: n.tangent_every == FdEvery::Iteration,
-                },
-            },
-            steps: match n.step_rule {
-                StepRuleKind::PerIteration => StepRule::PerIteration,
-                StepRuleKind::PerAttempt => StepRule::PerAttempt,
-            },
-            settle: multiscale::Settle {
-                ratio: n.settle_ratio,
-                max_steps: n.settle_max_steps,
-            },
-        }
+        self.newton.cell_options()
     }
 
     /// The case as run, every default resolved, as TOML.

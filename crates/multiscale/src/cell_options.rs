@@ -1,0 +1,154 @@
+//! How the cells are evaluated (`docs/model.md`, "Cell tangents" and
+//! "Coupling"): the tangent returned with the stress, the DEM step count
+//! rule and the settling of committed cells, with their checks.
+
+use dem::tangent::SlidingRule;
+use serde::{Deserialize, Serialize};
+
+/// How the cells' tangent D is computed (`docs/model.md`, "Cell tangents").
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum CellTangent {
+    /// The affine contact-stiffness tangent ([`homogenize::tangent`]): every
+    /// force-carrying contact at k_n and k_t, no disk relaxes. An upper bound.
+    Affine,
+    /// The quasi-static stiffness of the contact network with the disks'
+    /// fluctuations condensed out ([`RelaxedTangent`]), at every evaluation
+    /// or once per sub-step attempt (reused by its later iterations: one
+    /// sparse factorisation costs about 0.6 of a cell evaluation, measured
+    /// by `fe2dem bench tangent`).
+    Relaxed {
+        /// Tangential stiffness of sliding contacts.
+        sliding: SlidingRule,
+        /// Recompute at every evaluation instead of once per sub-step attempt.
+        per_iteration: bool,
+    },
+    /// (1 − weight)·relaxed + weight·affine: the cell's response over one
+    /// increment of a few hundred DEM steps is a transient, stiffer than the
+    /// quasi-static network.
+    Blend {
+        /// Tangential stiffness of sliding contacts in the relaxed part.
+        sliding: SlidingRule,
+        /// Weight of the affine tangent, in [0, 1].
+        weight: f64,
+        /// Recompute at every evaluation instead of once per sub-step attempt.
+        per_iteration: bool,
+    },
+    /// The finite difference of the cell's own response: three extra
+    /// evaluations at G + h E_k (E_k the unit symmetric directions; the skew
+    /// part follows from objectivity), h = `perturbation` · max|G_ij|, with
+    /// the same number of DEM steps as the evaluation itself. Computed at the
+    /// first evaluation of a sub-step attempt and reused by its later
+    /// iterations, or at every evaluation (`per_iteration`). At G = 0 (no
+    /// increment to scale by) the relaxed tangent stands in.
+    FiniteDifference {
+        /// h / max|G_ij|.
+        perturbation: f64,
+        /// Recompute at every evaluation instead of once per attempt.
+        per_iteration: bool,
+    },
+}
+
+/// The default (the Newton study's choice, `docs/newton_study.md`):
+/// relaxed, free sliding, at every evaluation.
+impl Default for CellTangent {
+    fn default() -> Self {
+        CellTangent::Relaxed {
+            sliding: SlidingRule::Free,
+            per_iteration: true,
+        }
+    }
+}
+
+/// How many DEM steps an evaluation takes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum StepRule {
+    /// n = max(⌊steps_per_strain · max|G_ij|⌋, 2) from every iterate's G: the
+    /// count jumps by one between neighbouring iterates.
+    PerIteration,
+    /// n from the first evaluation of a sub-step attempt, kept for the
+    /// attempt's later iterations; re-fixed only where the per-iteration rule
+    /// would take more than twice as many steps (a cell whose increment has
+    /// grown that much would otherwise be strained too fast). The default.
+    #[default]
+    PerAttempt,
+}
+
+/// Settling of the committed cells: when a (sub-)step converges, each cell
+/// goes on stepping with its shape held (L = 0) until its unbalanced-force
+/// ratio is at most `ratio`, checked every [`SETTLE_CHUNK`] steps, for at
+/// most `max_steps` steps. The next step then starts from cells near static
+/// equilibrium instead of from a snapshot of their transient
+/// (`docs/model.md`, "Coupling"). `ratio = 0` is off.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Settle {
+    /// Target unbalanced-force ratio; 0 turns settling off.
+    pub ratio: f64,
+    /// Most settling steps per cell and commit.
+    pub max_steps: u64,
+}
+
+/// Off (ratio 0), with the case file's default step limit.
+impl Default for Settle {
+    fn default() -> Self {
+        Self {
+            ratio: 0.0,
+            max_steps: 5000,
+        }
+    }
+}
+
+/// Settling checks the unbalanced ratio every this many DEM steps.
+pub const SETTLE_CHUNK: u64 = 10;
+
+impl Settle {
+    /// Checks the parameters; the reason names the case key.
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        if !(self.ratio.is_finite() && (0.0..1.0).contains(&self.ratio)) {
+            return Err((
+                "settle_ratio",
+                format!("must be 0 (off) or in (0, 1), found {}", self.ratio),
+            ));
+        }
+        if !(SETTLE_CHUNK..=10_000_000).contains(&self.max_steps) {
+            return Err((
+                "settle_max_steps",
+                format!(
+                    "must be in [{SETTLE_CHUNK}, 10000000], found {}",
+                    self.max_steps
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Settings of the cells' evaluation.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct CellOptions {
+    /// The tangent returned with the stress.
+    pub tangent: CellTangent,
+    /// The DEM step count rule.
+    pub steps: StepRule,
+    /// Settling of the cells at each commit (default off).
+    pub settle: Settle,
+}
+
+impl CellOptions {
+    /// Checks the parameters; the reason names the field.
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        match self.tangent {
+            CellTangent::Blend { weight, .. } if !(0.0..=1.0).contains(&weight) => {
+                Err(("blend_weight", format!("must be in [0, 1], found {weight}")))
+            }
+            CellTangent::FiniteDifference { perturbation, .. }
+                if !(perturbation.is_finite() && perturbation > 1e-6 && perturbation <= 1.0) =>
+            {
+                Err((
+                    "fd_perturbation",
+                    format!("must be in (1e-6, 1], found {perturbation}"),
+                ))
+            }
+            _ => self.settle.validate(),
+        }
+    }
+}
