@@ -14,12 +14,15 @@
 //!   [`resume`] (which keys may change on `--resume`), [`packing`] (reading
 //!   packings and material files), [`assets`] (the built-in cell),
 //!   [`error`] (the exit status of an error).
+//! - `mpi` (cargo feature `mpi`): the cells on MPI ranks under `mpirun`.
 
 pub mod assets;
 pub mod case;
 pub mod commands;
 pub mod error;
 pub mod limits;
+#[cfg(feature = "mpi")]
+pub mod mpi;
 pub mod output;
 pub mod packing;
 pub mod report;

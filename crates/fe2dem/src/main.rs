@@ -8,7 +8,26 @@ use cli::{Cli, Command};
 use fe2dem::{commands, report, run};
 
 fn main() {
-    let cli = Cli::parse();
+    // Under `mpirun`, the workers serve rank 0 and print nothing; rank 0
+    // runs the command below and stops them at the end.
+    #[cfg(feature = "mpi")]
+    let session = fe2dem::mpi::Session::init();
+    #[cfg(feature = "mpi")]
+    if !session.is_root() {
+        session.serve();
+        session.finish();
+        return;
+    }
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = e.exit_code();
+            let _ = e.print();
+            #[cfg(feature = "mpi")]
+            session.finish();
+            std::process::exit(code);
+        }
+    };
     let level = match cli.verbose {
         // Library diagnostics (Newton sub-step cuts …) go to run.log; the
         // terminal shows the progress bar and results unless asked.
@@ -52,6 +71,8 @@ fn main() {
             hydrostatic,
         } => report::run(run_dir, compare, out, hydrostatic),
     };
+    #[cfg(feature = "mpi")]
+    session.finish();
     if let Err(e) = result {
         eprintln!("error: {e:#}");
         std::process::exit(commands::exit_code(&e));

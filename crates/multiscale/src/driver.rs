@@ -192,45 +192,61 @@ impl RunMaterial for DemMaterial {
         component: usize,
         value: f64,
     ) -> Option<MultiscaleError> {
-        let ge = mesh.gauss_per_element();
-        let gauss_points: Vec<usize> = mesh
-            .elements()
-            .iter()
-            .enumerate()
-            .filter(|(_, nodes)| nodes.contains(&node))
-            .flat_map(|(e, _)| (0..ge).map(move |l| e * ge + l))
-            .collect();
-        let mut notes = Vec::new();
-        for &g in &gauss_points {
-            let cell = self.cell(g);
-            let loaded = (0..cell.pairs.len())
-                .filter(|&p| cell.pairs.state[p] != dem::PairState::Open)
-                .count();
-            let s = dem::homogenize::stress(cell);
-            if loaded == 0 || s.iter().any(|v| !v.is_finite()) {
-                notes.push(format!(
-                    "cell {g} has {loaded} contacts left, stress xx {:.3e} yy {:.3e} Pa",
-                    s[(0, 0)],
-                    s[(1, 1)]
-                ));
-            }
+        Some(singular_cells(mesh, node, component, value, |gs| {
+            gs.iter().map(|&g| self.cell(g).clone()).collect()
+        }))
+    }
+}
+
+/// The error for a zero diagonal of the tangent at `node`: the Gauss
+/// points around it, and what their cells (`cells_of` gives them, in the
+/// order asked) say of the likely cause. One source for every material of
+/// DEM cells, wherever the cells live.
+pub fn singular_cells(
+    mesh: &Mesh,
+    node: usize,
+    component: usize,
+    value: f64,
+    cells_of: impl FnOnce(&[usize]) -> Vec<Rve>,
+) -> MultiscaleError {
+    let ge = mesh.gauss_per_element();
+    let gauss_points: Vec<usize> = mesh
+        .elements()
+        .iter()
+        .enumerate()
+        .filter(|(_, nodes)| nodes.contains(&node))
+        .flat_map(|(e, _)| (0..ge).map(move |l| e * ge + l))
+        .collect();
+    let cells = cells_of(&gauss_points);
+    let mut notes = Vec::new();
+    for (&g, cell) in gauss_points.iter().zip(&cells) {
+        let loaded = (0..cell.pairs.len())
+            .filter(|&p| cell.pairs.state[p] != dem::PairState::Open)
+            .count();
+        let s = dem::homogenize::stress(cell);
+        if loaded == 0 || s.iter().any(|v| !v.is_finite()) {
+            notes.push(format!(
+                "cell {g} has {loaded} contacts left, stress xx {:.3e} yy {:.3e} Pa",
+                s[(0, 0)],
+                s[(1, 1)]
+            ));
         }
-        let cause = if notes.is_empty() {
-            "their cells still carry load; the element may have inverted (a strain step too large)"
-                .to_string()
-        } else {
-            format!(
-                "{}; the cells came apart: likely a [material] or [dem] in the case that does not match the packing's stored state (e.g. a different contact modulus), or a strain step too large for the cell",
-                notes.join("; ")
-            )
-        };
-        Some(MultiscaleError::SingularTangent {
-            node,
-            component,
-            value,
-            gauss_points,
-            cause,
-        })
+    }
+    let cause = if notes.is_empty() {
+        "their cells still carry load; the element may have inverted (a strain step too large)"
+            .to_string()
+    } else {
+        format!(
+            "{}; the cells came apart: likely a [material] or [dem] in the case that does not match the packing's stored state (e.g. a different contact modulus), or a strain step too large for the cell",
+            notes.join("; ")
+        )
+    };
+    MultiscaleError::SingularTangent {
+        node,
+        component,
+        value,
+        gauss_points,
+        cause,
     }
 }
 
@@ -284,18 +300,7 @@ impl BiaxialRun<DemMaterial> {
         rows: Vec<StepRow>,
     ) -> Result<Self, MultiscaleError> {
         check_config(&config)?;
-        dem.check()
-            .map_err(|reason| MultiscaleError::InvalidParameter {
-                what: "DEM state",
-                reason,
-            })?;
-        let ng = fem.mesh.n_gauss_points();
-        if dem.len() != ng {
-            return Err(MultiscaleError::CellCount {
-                cells: dem.len(),
-                gauss_points: ng,
-            });
-        }
+        check_state(&fem, &dem)?;
         let step = fem.step;
         let solver = Solver::from_state(fem, config.newton).map_err(newton_err(step))?;
         let mut material = DemMaterial::from_state(dem);
@@ -328,6 +333,20 @@ impl<M: RunMaterial> BiaxialRun<M> {
         check_config(&config)?;
         let solver = Solver::new(mesh, config.newton).map_err(newton_err(0))?;
         Ok(Self::assemble(config, solver, material, Vec::new()))
+    }
+
+    /// Resume on another material that holds the checkpointed cells (the
+    /// caller has checked them against `fem`'s mesh).
+    pub fn from_parts(
+        config: BiaxialConfig,
+        fem: FemState,
+        material: M,
+        rows: Vec<StepRow>,
+    ) -> Result<Self, MultiscaleError> {
+        check_config(&config)?;
+        let step = fem.step;
+        let solver = Solver::from_state(fem, config.newton).map_err(newton_err(step))?;
+        Ok(Self::assemble(config, solver, material, rows))
     }
 
     fn assemble(config: BiaxialConfig, solver: Solver, material: M, rows: Vec<StepRow>) -> Self {
@@ -437,6 +456,24 @@ impl<M: RunMaterial> BiaxialRun<M> {
         self.last_report = Some(report);
         Ok(row)
     }
+}
+
+/// Checks a checkpointed DEM state: consistent cells, one per Gauss point
+/// of `fem`'s mesh.
+pub fn check_state(fem: &FemState, dem: &DemState) -> Result<(), MultiscaleError> {
+    dem.check()
+        .map_err(|reason| MultiscaleError::InvalidParameter {
+            what: "DEM state",
+            reason,
+        })?;
+    let ng = fem.mesh.n_gauss_points();
+    if dem.len() != ng {
+        return Err(MultiscaleError::CellCount {
+            cells: dem.len(),
+            gauss_points: ng,
+        });
+    }
+    Ok(())
 }
 
 fn check_config(c: &BiaxialConfig) -> Result<(), MultiscaleError> {

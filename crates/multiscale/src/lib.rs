@@ -19,7 +19,10 @@ pub mod heterogeneity;
 pub mod lattice_cell;
 pub mod material;
 
-pub use driver::{BiaxialConfig, BiaxialRun, StepRow, default_newton, run_biaxial};
+pub use driver::{
+    BiaxialConfig, BiaxialRun, RunMaterial, StepRow, check_state, default_newton, run_biaxial,
+    singular_cells,
+};
 pub use error::MultiscaleError;
 pub use heterogeneity::{CorrelatedField, GaussianField, Heterogeneity, WeakPoints};
 pub use lattice_cell::{LatticeCell, lattice_cell};

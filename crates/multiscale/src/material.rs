@@ -276,6 +276,27 @@ fn relaxed_or_affine(
 /// reports a failure and the Newton driver cuts the step.
 pub const MAX_INCREMENT: f64 = 0.05;
 
+/// Refuses a batch holding a trial increment beyond [`MAX_INCREMENT`] (or a
+/// NaN): that is a diverged iterate, not a load step (whose increments are
+/// ~1e-3), and the cells would otherwise be run for max|G|·steps_per_strain
+/// DEM steps. The error names the first such Gauss point of the batch.
+pub fn check_increments(grad_du: &[Matrix2<f64>]) -> Result<(), MaterialError> {
+    match grad_du
+        .iter()
+        .map(|m| m.iter().fold(0.0f64, |a, v| a.max(v.abs())))
+        .enumerate()
+        .find(|(_, m)| m.is_nan() || *m > MAX_INCREMENT)
+    {
+        Some((g, m)) => Err(MaterialError::Failed {
+            gauss_point: g,
+            reason: format!(
+                "trial increment max|∇Δu| = {m:.3e} exceeds {MAX_INCREMENT} (a diverged Newton iterate)"
+            ),
+        }),
+        None => Ok(()),
+    }
+}
+
 /// Symmetric part of a 2×2 matrix.
 fn sym(g: &Matrix2<f64>) -> Matrix2<f64> {
     0.5 * (g + g.transpose())
@@ -420,6 +441,23 @@ pub struct DebondTotals {
     pub total: BondBreaks,
 }
 
+impl DebondTotals {
+    /// The totals of two sets of Gauss points together.
+    pub fn merged(self, o: DebondTotals) -> DebondTotals {
+        DebondTotals {
+            increment: add(self.increment, o.increment),
+            load_step: add(self.load_step, o.load_step),
+            total: add(self.total, o.total),
+        }
+    }
+}
+
+/// The mean of per-Gauss-point values, summed in Gauss order (the same bits
+/// wherever the values were computed); 0 of none.
+pub fn mean_of(values: &[f64]) -> f64 {
+    values.iter().sum::<f64>() / values.len().max(1) as f64
+}
+
 fn add(a: BondBreaks, b: BondBreaks) -> BondBreaks {
     BondBreaks {
         tension: a.tension + b.tension,
@@ -560,15 +598,14 @@ impl DemMaterial {
             .collect()
     }
 
-    /// Mean porosity of the committed cells.
+    /// Mean porosity of the committed cells: [`mean_of`] their porosities.
     pub fn mean_porosity(&self) -> f64 {
-        let n = self.state.len().max(1) as f64;
-        self.state
-            .cells
-            .iter()
-            .map(homogenize::porosity)
-            .sum::<f64>()
-            / n
+        mean_of(&self.porosities())
+    }
+
+    /// Porosity of each committed cell, in Gauss order.
+    pub fn porosities(&self) -> Vec<f64> {
+        self.state.cells.iter().map(homogenize::porosity).collect()
     }
 
     /// Debonding summed over the Gauss points.
@@ -632,22 +669,7 @@ impl BatchMaterial for DemMaterial {
     ) -> Result<(), MaterialError> {
         let n = self.state.len();
         check_batch(n, grad_du, out)?;
-        // A trial increment this large is a diverged iterate, not a load
-        // step (whose increments are ~1e-3): refuse it before the cells
-        // would be run for max|G|·steps_per_strain DEM steps.
-        if let Some((g, m)) = grad_du
-            .iter()
-            .map(|m| m.iter().fold(0.0f64, |a, v| a.max(v.abs())))
-            .enumerate()
-            .find(|(_, m)| m.is_nan() || *m > MAX_INCREMENT)
-        {
-            return Err(MaterialError::Failed {
-                gauss_point: g,
-                reason: format!(
-                    "trial increment max|∇Δu| = {m:.3e} exceeds {MAX_INCREMENT} (a diverged Newton iterate)"
-                ),
-            });
-        }
+        check_increments(grad_du)?;
         let t0 = std::time::Instant::now();
         self.trial_ready = false;
         if self.trial.len() != n {

@@ -2,6 +2,7 @@
 //! (`FE2DEMCK`, [`dem::frame`]) around zstd(postcard); README, "File
 //! formats".
 
+use super::cells::Cells;
 use crate::case::Case;
 use crate::error::BadInput;
 use anyhow::Context;
@@ -70,17 +71,17 @@ pub(crate) fn load_checkpoint(path: &Path) -> anyhow::Result<Checkpoint> {
 
 /// Writes the checkpoint of `run` (the case, both states, the rows and the
 /// history and VTU series so far).
-pub(crate) fn write_checkpoint(
+pub(crate) fn write_checkpoint<M: Cells>(
     path: &Path,
     case: &Case,
-    run: &BiaxialRun,
+    run: &BiaxialRun<M>,
     histories: &[Vec<String>],
     pvd: &[(f64, String)],
 ) -> anyhow::Result<()> {
     let ck = Checkpoint {
         case_toml: case.to_toml(),
         fem: run.solver.state.clone(),
-        dem: run.material.state().clone(),
+        dem: run.material.state().into_owned(),
         rows: run.rows.clone(),
         histories: histories.to_vec(),
         pvd: pvd.to_vec(),

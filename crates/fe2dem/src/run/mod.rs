@@ -10,13 +10,15 @@
 //! `output.checkpoint_every` steps. Files compared between runs (CSV, VTU)
 //! carry no wall time, date or host.
 //!
-//! Files: `checkpoint` (the checkpoint format), `folder` (the output
+//! Files: `cells` (what the loop asks of the cells, on threads or on MPI
+//! ranks), `checkpoint` (the checkpoint format), `folder` (the output
 //! folder's rules, `case.toml`), `template` (the template cell), `log`
 //! (`run.log`), `progress` (the progress bar and its ticker), `outputs`
 //! (the files written after each load step), `elastic` (the `[elastic]`
 //! check through the same driver).
 
-mod checkpoint;
+pub mod cells;
+pub(crate) mod checkpoint;
 mod elastic;
 mod folder;
 mod log;
@@ -29,11 +31,13 @@ pub use folder::folder_name;
 use crate::case::Case;
 use crate::error::BadInput;
 use anyhow::{Context, bail};
+use cells::Cells;
 use checkpoint::load_checkpoint;
 use dem::Rve;
+use fem::FemState;
 use folder::{is_run_folder, prepare_out_dir, write_case_toml};
 use log::Log;
-use multiscale::{BiaxialConfig, BiaxialRun, StepRow};
+use multiscale::{BiaxialConfig, BiaxialRun, DemState, StepRow};
 use outputs::{StepOutputs, output_failure};
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
@@ -98,6 +102,8 @@ pub struct RunSummary {
     pub cell_seconds: f64,
     /// Rows of the load steps done in this call.
     pub rows: Vec<StepRow>,
+    /// Traffic and balance of the ranks in this call (MPI runs only).
+    pub traffic: Option<cells::Traffic>,
 }
 
 /// The driver's configuration of a case.
@@ -151,11 +157,62 @@ pub fn run_case(case: Case, opts: &RunOptions) -> anyhow::Result<RunSummary> {
         }
         b.build()?
     };
-    pool.install(|| run_in_pool(case, opts))
+    #[cfg(feature = "mpi")]
+    if let Some(cluster) = crate::mpi::Cluster::current() {
+        let backend = crate::mpi::Ranks::new(cluster, opts.threads);
+        return pool.install(|| run_in_pool(case, opts, &backend));
+    }
+    pool.install(|| run_in_pool(case, opts, &Threads))
+}
+
+/// Where the cells of a run live: they are made fresh or from a
+/// checkpoint's state.
+pub(crate) trait Backend {
+    /// The material the run steps with.
+    type Material: Cells;
+    /// Fresh cells from the template.
+    fn fresh(
+        &self,
+        config: BiaxialConfig,
+        template: &Rve,
+    ) -> anyhow::Result<BiaxialRun<Self::Material>>;
+    /// The cells of a checkpoint.
+    fn resume(
+        &self,
+        config: BiaxialConfig,
+        fem: FemState,
+        dem: DemState,
+        rows: Vec<StepRow>,
+    ) -> anyhow::Result<BiaxialRun<Self::Material>>;
+}
+
+/// Every cell in this process, on the run's threads.
+struct Threads;
+
+impl Backend for Threads {
+    type Material = multiscale::DemMaterial;
+
+    fn fresh(&self, config: BiaxialConfig, template: &Rve) -> anyhow::Result<BiaxialRun> {
+        Ok(BiaxialRun::new(config, template)?)
+    }
+
+    fn resume(
+        &self,
+        config: BiaxialConfig,
+        fem: FemState,
+        dem: DemState,
+        rows: Vec<StepRow>,
+    ) -> anyhow::Result<BiaxialRun> {
+        Ok(BiaxialRun::from_state(config, fem, dem, rows)?)
+    }
 }
 
 /// Runs the case inside the run's thread pool.
-fn run_in_pool(case: Case, opts: &RunOptions) -> anyhow::Result<RunSummary> {
+fn run_in_pool<B: Backend>(
+    case: Case,
+    opts: &RunOptions,
+    backend: &B,
+) -> anyhow::Result<RunSummary> {
     let out = &opts.out;
     if let Some(e) = case.elastic.clone() {
         prepare_out_dir(out, opts)?;
@@ -188,7 +245,7 @@ fn run_in_pool(case: Case, opts: &RunOptions) -> anyhow::Result<RunSummary> {
         .open(out.join("timings.csv"))
         .context("opening timings.csv")?;
     let started = match template {
-        None => resume(&case, opts, &ck_path, &mut log)?,
+        None => resume(&case, opts, &ck_path, &mut log, backend)?,
         Some(mut template) => {
             write_case_toml(out, &case)?;
             let _ = writeln!(timings, "step,wall_seconds,cell_seconds,cell_share");
@@ -199,7 +256,7 @@ fn run_in_pool(case: Case, opts: &RunOptions) -> anyhow::Result<RunSummary> {
                 out.display()
             ));
             template::consolidate(&case, &mut template, &mut log)?;
-            let run = BiaxialRun::new(config_of(&case), &template)?;
+            let run = backend.fresh(config_of(&case), &template)?;
             Started {
                 run,
                 histories: Vec::new(),
@@ -236,7 +293,7 @@ fn run_in_pool(case: Case, opts: &RunOptions) -> anyhow::Result<RunSummary> {
         mesh0.n_gauss_points(),
         case.specimen.nx,
         case.specimen.ny,
-        run.material.cell(0).len(),
+        run.material.disks(),
         total,
         case.loading.strain_per_step,
         files.hist_gp,
@@ -253,6 +310,7 @@ fn run_in_pool(case: Case, opts: &RunOptions) -> anyhow::Result<RunSummary> {
     stepping.log.bar = Some(stepping.bar.clone());
     let t_run = Instant::now();
     let cell_s0 = run.material.evaluation_seconds();
+    let traffic0 = run.material.traffic();
     let mut summary = RunSummary::default();
     while !run.finished() {
         if opts
@@ -275,6 +333,11 @@ fn run_in_pool(case: Case, opts: &RunOptions) -> anyhow::Result<RunSummary> {
     bar.finish_and_clear();
     summary.wall_seconds = t_run.elapsed().as_secs_f64();
     summary.cell_seconds = run.material.evaluation_seconds() - cell_s0;
+    if let (Some(b), Some(a)) = (traffic0, run.material.traffic()) {
+        let t = a.since(&b);
+        log.line(&format!("this call: {}", t.describe()));
+        summary.traffic = Some(t);
+    }
     log.line(&format!(
         "done {} load steps in this call, {:.1} s wall ({:.1} % in the cells); {} of {} steps complete",
         done_now,
@@ -308,8 +371,8 @@ fn fresh_template(case: &Case, opts: &RunOptions) -> anyhow::Result<Rve> {
 }
 
 /// A run ready to step: the driver and the series written so far.
-struct Started {
-    run: BiaxialRun,
+struct Started<M> {
+    run: BiaxialRun<M>,
     histories: Vec<Vec<String>>,
     pvd: Vec<(f64, String)>,
     /// The step of the last complete checkpoint.
@@ -317,12 +380,13 @@ struct Started {
 }
 
 /// The run of a checkpoint, the case checked against the checkpoint's.
-fn resume(
+fn resume<B: Backend>(
     case: &Case,
     opts: &RunOptions,
     ck_path: &Path,
     log: &mut Log,
-) -> anyhow::Result<Started> {
+    backend: &B,
+) -> anyhow::Result<Started<B::Material>> {
     let ck = load_checkpoint(ck_path)?;
     let changed = crate::resume::check_resumable(&ck.case_toml, case, &opts.case_source)?;
     log.line(&format!(
@@ -338,7 +402,7 @@ fn resume(
         write_case_toml(&opts.out, case)?;
     }
     let last_checkpoint = Some(ck.fem.step);
-    let run = BiaxialRun::from_state(config_of(case), ck.fem, ck.dem, ck.rows)?;
+    let run = backend.resume(config_of(case), ck.fem, ck.dem, ck.rows)?;
     Ok(Started {
         run,
         histories: ck.histories,
@@ -361,16 +425,17 @@ struct Stepping<'a> {
 
 impl Stepping<'_> {
     /// One load step with its outputs, timings and log lines; returns its row.
-    fn load_step(
+    fn load_step<M: Cells>(
         &mut self,
-        run: &mut BiaxialRun,
+        run: &mut BiaxialRun<M>,
         files: &mut StepOutputs,
     ) -> anyhow::Result<StepRow> {
         let t = Instant::now();
         let cell_before = run.material.evaluation_seconds();
         // A ticker shows the Newton iteration and the cells done inside the step.
         let counter = run.material.progress_counter();
-        let n_cells = run.material.state().len().max(1) as u64;
+        let n_cells = run.material.len().max(1) as u64;
+        let traffic_before = run.material.traffic();
         let next = run.steps_done() + 1;
         let result = progress::with_ticker(&self.bar, &counter, n_cells, next, || run.step());
         let row = match result {
@@ -434,6 +499,10 @@ impl Stepping<'_> {
             "step {step}: {msg}, {wall:.2} s, {} DEM steps",
             row.dem_steps
         ));
+        if let (Some(b), Some(a)) = (traffic_before, run.material.traffic()) {
+            self.log
+                .quiet(&format!("step {step}: {}", a.since(&b).describe()));
+        }
         self.bar.set_message(msg);
         self.bar.set_position(step as u64);
         Ok(row)

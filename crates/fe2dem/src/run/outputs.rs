@@ -3,6 +3,7 @@
 //! `global.csv` and the checkpoint; and the message when writing fails.
 
 use super::RunOptions;
+use super::cells::Cells;
 use super::checkpoint::write_checkpoint;
 use crate::case::Case;
 use crate::output::csv::push_num;
@@ -34,24 +35,25 @@ pub(crate) struct StepOutputs<'a> {
 impl StepOutputs<'_> {
     /// Appends the history lines of load step `row.step` (only the chosen
     /// Gauss points are homogenised here).
-    pub(crate) fn record_histories(&mut self, run: &BiaxialRun, row: &StepRow) {
+    pub(crate) fn record_histories<M: Cells>(&mut self, run: &BiaxialRun<M>, row: &StepRow) {
         let step = row.step;
         let mesh = run.solver.mesh();
         let xs = mesh.gauss_points();
         let sub = vtk::gauss_subcells(mesh);
-        for (k, &g) in self.hist_gp.iter().enumerate() {
+        let outputs = run.material.outputs_of(&self.hist_gp);
+        for (k, (&g, o)) in self.hist_gp.iter().zip(&outputs).enumerate() {
             let mut line = format!("{step},");
             push_num(&mut line, row.eps1);
-            push_gauss_row(&mut line, xs[g], &sub[g], &run.material.output(g));
+            push_gauss_row(&mut line, xs[g], &sub[g], o);
             self.histories[k].push(line);
         }
     }
 
     /// Writes the files of load step `step` (`last`: the run's last) and,
     /// when `checkpoint_now`, the checkpoint.
-    pub(crate) fn write(
+    pub(crate) fn write<M: Cells>(
         &mut self,
-        run: &BiaxialRun,
+        run: &BiaxialRun<M>,
         step: usize,
         eps1: f64,
         last: bool,
@@ -65,11 +67,12 @@ impl StepOutputs<'_> {
             vtk::write_pvd(&out.join("fields.pvd"), &self.pvd).context("writing fields.pvd")?;
         }
         if step.is_multiple_of(output.snapshot_every) || last {
-            for &g in &self.snap_gp {
+            let cells = run.material.cells_of(&self.snap_gp);
+            for (&g, cell) in self.snap_gp.iter().zip(&cells) {
                 let p = out
                     .join("cells")
                     .join(format!("gp_{g}_step_{step:04}.pack"));
-                dem::packing::save_pack(run.material.cell(g), &p)?;
+                dem::packing::save_pack(cell, &p)?;
             }
         }
         std::fs::write(out.join("global.csv"), global_csv(&run.rows))
@@ -82,7 +85,7 @@ impl StepOutputs<'_> {
     }
 
     /// Writes the checkpoint.
-    pub(crate) fn checkpoint(&self, run: &BiaxialRun) -> anyhow::Result<()> {
+    pub(crate) fn checkpoint<M: Cells>(&self, run: &BiaxialRun<M>) -> anyhow::Result<()> {
         write_checkpoint(self.ck_path, self.case, run, &self.histories, &self.pvd)
     }
 }
@@ -100,9 +103,9 @@ fn write_histories(out: &Path, gps: &[usize], histories: &[Vec<String>]) -> anyh
     Ok(())
 }
 
-fn write_fields(
+fn write_fields<M: Cells>(
     out: &Path,
-    run: &BiaxialRun,
+    run: &BiaxialRun<M>,
     step: usize,
     outputs: &[GaussPointOutput],
 ) -> anyhow::Result<(String, PathBuf)> {
