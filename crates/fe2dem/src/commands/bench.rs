@@ -64,11 +64,15 @@ pub enum BenchCommand {
         #[arg(long, default_value_t = 5)]
         steps: usize,
     },
-    /// One Newton iteration on the 28×28 Q8 mesh.
+    /// One Newton iteration on an N×N Q8 mesh (default 28×28).
     Fem {
         /// Repetitions (the median is reported).
         #[arg(long, default_value_t = 5)]
         repeats: usize,
+        /// Elements per side (28: the paper's mesh study; 56, 112 for the
+        /// cost model of docs/scaling.md).
+        #[arg(long, default_value_t = 28)]
+        mesh: usize,
     },
 }
 
@@ -81,7 +85,7 @@ pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
             steps,
             threads,
         } => bench_dem(packing, material, steps, threads),
-        BenchCommand::Fem { repeats } => bench_fem(repeats),
+        BenchCommand::Fem { repeats, mesh } => bench_fem(repeats, mesh),
         BenchCommand::Tangent { repeats } => bench_tangent(repeats),
         BenchCommand::Noise {
             run_dir,
@@ -176,10 +180,13 @@ fn bench_dem(
     Ok(())
 }
 
-fn bench_fem(repeats: usize) -> anyhow::Result<()> {
-    let r = fem::bench::bench_newton_iteration(28, 28, repeats.max(1));
+fn bench_fem(repeats: usize, mesh: usize) -> anyhow::Result<()> {
+    if !(1..=1000).contains(&mesh) {
+        return Err(super::bad("--mesh must be in [1, 1000]"));
+    }
+    let r = fem::bench::bench_newton_iteration(mesh, mesh, repeats.max(1));
     println!(
-        "mesh: 28 x 28 Q8, {} dofs, elastic tangent at every Gauss point, one thread",
+        "mesh: {mesh} x {mesh} Q8, {} dofs, elastic tangent at every Gauss point, one thread",
         r.dofs
     );
     println!("symbolic factorisation (once): {:.3} ms", r.symbolic_ms);
@@ -259,6 +266,19 @@ fn bench_run(
         "DEM steps per second (all cells, all threads): {:.3e}",
         dem_steps as f64 / s.cell_seconds.max(1e-12)
     );
+    if let Some(t) = &s.traffic {
+        println!(
+            "ranks: {}; per evaluation {:.0} bytes (∇Δu out, σ, D back) over {} evaluations, {} bytes other",
+            t.ranks,
+            t.evaluation_bytes as f64 / t.evaluations.max(1) as f64,
+            t.evaluations,
+            t.other_bytes
+        );
+        println!(
+            "imbalance (largest over mean cell seconds per rank, per evaluation, time-weighted): {:.3}",
+            t.imbalance()
+        );
+    }
     let _ = std::fs::remove_dir_all(&out);
     println!("wall-seconds: {:.3}", s.wall_seconds);
     Ok(())

@@ -239,7 +239,6 @@ fn unexpected(r: usize, wanted: &str, got: &Reply) -> ! {
             Reply::Debonds(_) => "Debonds",
             Reply::Outputs(_) => "Outputs",
             Reply::Cells(_) => "Cells",
-            Reply::State(_) => "State",
         }
     )
 }
@@ -453,13 +452,17 @@ impl Cells for RankMaterial {
     }
 
     fn state(&self) -> Cow<'_, DemState> {
-        let mut parts = vec![self.local.state().clone()];
-        for (k, reply) in self.ask_all(&Order::State).into_iter().enumerate() {
-            match reply {
-                Reply::State(s) => parts.push(*s),
-                other => unexpected(k + 1, "State", &other),
-            }
+        let mut bytes = 0;
+        for (r, _) in self.workers() {
+            bytes += send(r, &Order::State);
         }
+        let mut parts = vec![self.local.state().clone()];
+        for (r, _) in self.workers() {
+            let (s, b) = receive::<DemState>(r);
+            bytes += b;
+            parts.push(s);
+        }
+        self.count_other(bytes);
         Cow::Owned(join(parts))
     }
 
@@ -516,8 +519,10 @@ pub(crate) fn serve_block(mut m: DemMaterial) -> bool {
                 let c = points.iter().map(|&g| m.cell(g).clone()).collect();
                 send(0, &Reply::Cells(c));
             }
+            // The block's state goes as it is (no copy first); rank 0
+            // reads it as a `DemState`.
             Command::State => {
-                send(0, &Reply::State(Box::new(m.state().clone())));
+                send(0, m.state());
             }
             Command::Release => return false,
             Command::Stop => return true,

@@ -6,7 +6,7 @@
 
 use dem::Rve;
 use fem::{MaterialError, MaterialResponse};
-use mpi::point_to_point::{Destination, Source};
+use mpi::point_to_point::{Destination, MatchedReceiveVec, Source};
 use mpi::topology::{Communicator, SimpleCommunicator};
 use multiscale::{CellOptions, DebondTotals, DemState, GaussPointOutput, WorkCounters};
 use nalgebra::Matrix2;
@@ -50,7 +50,7 @@ pub(crate) enum Order<'a> {
     Outputs { points: Option<&'a [usize]> },
     /// Reply [`Reply::Cells`]: the committed cells of these local points.
     Cells { points: &'a [usize] },
-    /// Reply [`Reply::State`]: the block's committed state.
+    /// Reply: the block's committed state (a bare [`DemState`]).
     State,
     /// Drop the block; wait for the next run's cells or the end.
     Release,
@@ -157,8 +157,11 @@ pub(crate) enum Reply {
     Debonds(DebondTotals),
     Outputs(Vec<GaussPointOutput>),
     Cells(Vec<Rve>),
-    State(Box<DemState>),
 }
+
+/// The longest sleep between two polls of a waiting receive: the most a
+/// message waits to be seen.
+const MAX_NAP: std::time::Duration = std::time::Duration::from_micros(500);
 
 /// Sends `msg` to `rank`; returns the bytes sent.
 pub(crate) fn send<T: Serialize>(rank: i32, msg: &T) -> u64 {
@@ -172,11 +175,30 @@ pub(crate) fn send<T: Serialize>(rank: i32, msg: &T) -> u64 {
 /// Receives the next message from `rank`; returns it and its bytes. A
 /// message that does not decode is a broken run: this panics (and the
 /// panic hook ends all ranks).
+///
+/// The wait polls, then sleeps between polls (up to [`MAX_NAP`]): a
+/// blocking MPI receive spins on its core, and a worker waiting through
+/// rank 0's FEM solve and outputs (or rank 0 waiting for the last block)
+/// would take that core from the ranks sharing it.
 pub(crate) fn receive<T: DeserializeOwned>(rank: i32) -> (T, u64) {
-    let (bytes, _) = SimpleCommunicator::world()
-        .process_at_rank(rank)
-        .receive_vec::<u8>();
-    let me = SimpleCommunicator::world().rank();
+    let world = SimpleCommunicator::world();
+    let from = world.process_at_rank(rank);
+    let mut nap = std::time::Duration::from_micros(20);
+    let mut polls = 0u32;
+    let probed = loop {
+        if let Some(p) = from.immediate_matched_probe() {
+            break p;
+        }
+        polls += 1;
+        if polls < 200 {
+            std::thread::yield_now();
+        } else {
+            std::thread::sleep(nap);
+            nap = (nap * 2).min(MAX_NAP);
+        }
+    };
+    let (bytes, _) = probed.matched_receive_vec::<u8>();
+    let me = world.rank();
     let msg = postcard::from_bytes(&bytes)
         .unwrap_or_else(|e| panic!("rank {me}: a message from rank {rank} does not decode: {e}"));
     (msg, bytes.len() as u64)
