@@ -89,7 +89,11 @@ fn run_with_limit(mut cmd: Command, limit: Duration) -> Output {
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
         .spawn()
-        .expect("starting the command");
+        .unwrap_or_else(|e| {
+            panic!(
+                "starting {cmd:?}: {e} (built with the `mpi` feature, these tests need `mpirun` on the PATH: Debian's openmpi-bin)"
+            )
+        });
     let t = Instant::now();
     loop {
         if child.try_wait().unwrap().is_some() {
