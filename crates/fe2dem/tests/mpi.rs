@@ -185,8 +185,8 @@ fn assert_same_bytes(a: &Path, b: &Path) {
     }
 }
 
-/// Same bits on 2 and 3 ranks at 1 and 2 threads as on threads alone, and
-/// the traffic is in run.log.
+/// Same bits on 1, 2 and 3 ranks at 1 and 2 threads as on threads alone,
+/// and the traffic is in run.log.
 #[test]
 fn mpi_runs_give_the_threaded_bytes() {
     if !mpi_built() {
@@ -198,7 +198,7 @@ fn mpi_runs_give_the_threaded_bytes() {
         fe2dem(0, &case, &d.join("threads"), &["--threads", "2"]),
         "threaded run",
     );
-    for (ranks, threads) in [(2, "1"), (3, "1"), (2, "2")] {
+    for (ranks, threads) in [(1, "2"), (2, "1"), (3, "1"), (2, "2")] {
         let out = d.join(format!("np{ranks}_t{threads}"));
         let o = ok(
             fe2dem(ranks, &case, &out, &["--threads", threads]),
@@ -206,9 +206,10 @@ fn mpi_runs_give_the_threaded_bytes() {
         );
         assert_same_bytes(&d.join("threads"), &out);
         let log = std::fs::read_to_string(out.join("run.log")).unwrap();
-        assert!(
+        assert_eq!(
             log.contains(&format!("MPI {ranks} ranks")) && log.contains("bytes per evaluation"),
-            "run.log has no traffic line:\n{log}"
+            ranks > 1,
+            "run.log's traffic lines (only with several ranks):\n{log}"
         );
         // One voice: the workers print nothing; rank 0 its usual lines once.
         let err = String::from_utf8_lossy(&o.stderr);
