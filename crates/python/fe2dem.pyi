@@ -139,6 +139,44 @@ def biaxial(
     """``fe2dem rve test biaxial`` on ``cell``: the curve.csv columns as
     arrays, and ``c_star`` (row index or None), ``sigma3_error``, ``steps``."""
 
+def envelope(
+    cell: Cell,
+    sigma3: npt.ArrayLike,
+    *,
+    axial_strain: float = 0.05,
+    rate: float = 1.0,
+    hydrostatic: Union[_Path, npt.ArrayLike, None] = None,
+    reference_p_max: float = 40e6,
+    rel_tol: float = 0.25,
+    abs_tol: float = 5e-4,
+    fit: Literal["auto", "linear", "bilinear"] = "auto",
+    threshold: float = 0.1,
+    abs_threshold: float = 2e-4,
+    threads: Optional[int] = None,
+) -> dict[str, Any]:
+    """``fe2dem rve envelope`` on copies of ``cell`` (left as it is), no
+    files written: a biaxial test at each ``sigma3`` (Pa, in parallel on
+    ``threads``), C* against the hydrostatic reference (``hydrostatic``, a
+    curve.csv path or n×2 (p, porosity) array starting at or below the
+    lowest σ3; else one run to ``reference_p_max``), and the yield-line fit.
+
+    Returns a dict:
+
+    - ``sigma3``, ``p``, ``q``, ``eps1``, ``porosity_change``, ``debonded``:
+      float64 arrays, one entry per σ3, the C* point (NaN where a test found
+      none); the rows that are not NaN are ``envelope.csv``'s.
+    - ``fit`` (``"linear"`` / ``"bilinear"``) and ``p_star`` (Pa); both None,
+      with the reason in ``fit_error``, when there are too few C* points
+      (where the command line fails).
+    - ``linear``: ``(a, b)`` of q = a + b·p, or None; ``bilinear``:
+      ``(a1, b1, a2, b2, p_meet)`` (low-p line, high-p line), or None.
+    - ``tests``: one dict per σ3, as ``biaxial`` returns.
+    - ``hydrostatic``: the reference, the curve.csv columns and ``p_star`` of
+      the one run, or ``p`` and ``porosity`` of the one given.
+
+    Bad arguments raise ``InputError`` (a ``ValueError``) naming the argument.
+    """
+
 class Case:
     """A validated case (what ``fe2dem run`` reads from a case file)."""
 

@@ -1,12 +1,14 @@
-//! `fe2dem.isotropic`, `fe2dem.biaxial`: `dem::labtest` on a `Cell`, with
-//! the options, defaults and checks of `fe2dem rve test isotropic|biaxial`
-//! (the library's `iso_options` / `biax_options` build them).
+//! `fe2dem.isotropic`, `fe2dem.biaxial`, `fe2dem.envelope`: `dem::labtest`
+//! on a `Cell`, with the options, defaults and checks of `fe2dem rve test
+//! isotropic|biaxial` and `fe2dem rve envelope` (the library's
+//! `iso_options` / `biax_options` / `envelope_options` build them, and
+//! `envelope_data` runs the envelope).
 
 use crate::cell::Cell;
 use crate::convert::{self, finite, vec_out};
 use crate::errors::{InputError, to_py};
 use dem::labtest;
-use fe2dem_lib::commands::lab::{self as cli, BiaxArgs, IsoArgs, PackingArgs};
+use fe2dem_lib::commands::lab::{self as cli, BiaxArgs, EnvelopeArgs, IsoArgs, PackingArgs};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::path::PathBuf;
@@ -179,9 +181,138 @@ pub fn biaxial<'py>(
     let res = py
         .detach(|| labtest::biaxial(rve, &o, hydro.as_deref(), &mut |_| {}))
         .map_err(|e| InputError::new_err(format!("{tag}{e}")))?;
+    biaxial_dict(py, &res)
+}
+
+/// A biaxial result as `fe2dem.biaxial` returns it.
+fn biaxial_dict<'py>(py: Python<'py>, res: &labtest::BiaxResult) -> PyResult<Bound<'py, PyDict>> {
     let d = rows_dict(py, &res.rows)?;
     d.set_item("c_star", res.yield_index)?;
     d.set_item("sigma3_error", res.sigma3_error)?;
     d.set_item("steps", res.steps)?;
+    Ok(d)
+}
+
+/// Biaxial tests of copies of ``cell`` at each confining pressure of
+/// ``sigma3`` (Pa) to ``axial_strain``, run in parallel on ``threads``
+/// threads (default all cores), their yield points C* and the fitted
+/// yield envelope, as ``fe2dem rve envelope`` (same parameters and
+/// defaults; no files are written). ``hydrostatic``: the (p, porosity)
+/// curve of the same cell, starting at or below the lowest σ3 (a
+/// ``curve.csv`` path or an n×2 array); without it the envelope runs one
+/// (a copy of the cell brought to the lowest σ3, then compressed
+/// isotropically to ``reference_p_max``). ``fit``: ``"linear"``,
+/// ``"bilinear"`` (two lines, P* from the high-p one) or ``"auto"``
+/// (bilinear with a rising and a falling line and at least 5 points). The
+/// cell is left as it is.
+///
+/// Returns a dict: arrays ``"sigma3"``, and ``"p"``, ``"q"``, ``"eps1"``,
+/// ``"porosity_change"``, ``"debonded"`` of each test's C* (float64, NaN
+/// where a test found none: the rows of ``envelope.csv``); ``"fit"``
+/// (``"linear"`` or ``"bilinear"``) and ``"p_star"`` (Pa), or both None
+/// with the reason in ``"fit_error"`` when there are too few C* points
+/// (where the command line stops with that error); ``"linear"`` (``(a,
+/// b)`` of q = a + b·p, or None), ``"bilinear"`` (``(a1, b1, a2, b2,
+/// p_meet)``, low-p then high-p line, or None); ``"tests"``, a list of
+/// dicts as ``biaxial`` returns, one per σ3; ``"hydrostatic"``, the
+/// reference: the curve columns and ``"p_star"`` of the one run, or
+/// ``"p"`` and ``"porosity"`` of the one given.
+#[pyfunction]
+#[pyo3(signature = (cell, sigma3, *, axial_strain = 0.05, rate = 1.0, hydrostatic = None, reference_p_max = 40e6, rel_tol = 0.25, abs_tol = 5e-4, fit = "auto", threshold = 0.1, abs_threshold = 2e-4, threads = None))]
+#[allow(clippy::too_many_arguments)]
+pub fn envelope<'py>(
+    py: Python<'py>,
+    cell: PyRef<'_, Cell>,
+    sigma3: &Bound<'_, PyAny>,
+    axial_strain: f64,
+    rate: f64,
+    hydrostatic: Option<&Bound<'_, PyAny>>,
+    reference_p_max: f64,
+    rel_tol: f64,
+    abs_tol: f64,
+    fit: &str,
+    threshold: f64,
+    abs_threshold: f64,
+    threads: Option<usize>,
+) -> PyResult<Bound<'py, PyDict>> {
+    finite("threshold", threshold)?;
+    finite("abs_threshold", abs_threshold)?;
+    if threads == Some(0) {
+        return Err(crate::errors::arg_err("threads", "must be at least 1"));
+    }
+    let (_, sigma3) = convert::real_array(py, "sigma3", sigma3, &[None])?;
+    let a = EnvelopeArgs {
+        packing: no_packing(),
+        sigma3,
+        out: PathBuf::new(),
+        axial_strain,
+        rate,
+        hydrostatic: None,
+        reference_p_max,
+        rel_tol,
+        abs_tol,
+        fit: fit.to_string(),
+        threshold,
+        abs_threshold,
+        threads,
+    };
+    let hydro = hydrostatic.map(|h| hydrostatic_curve(py, h)).transpose()?;
+    let o = cli::envelope_options(&a, hydro).map_err(to_py)?;
+    let rve = &cell.rve;
+    let res = py
+        .detach(|| cli::envelope_data(rve, &o, &|_| Ok(())))
+        .map_err(to_py)?;
+    let d = PyDict::new(py);
+    let col = |f: &dyn Fn(&cli::CStar) -> f64| -> Vec<f64> {
+        res.tests
+            .iter()
+            .map(|t| t.c_star.as_ref().map_or(f64::NAN, f))
+            .collect()
+    };
+    d.set_item("sigma3", vec_out(py, &o.sigma3))?;
+    d.set_item("p", vec_out(py, &col(&|c| c.p)))?;
+    d.set_item("q", vec_out(py, &col(&|c| c.q)))?;
+    d.set_item("eps1", vec_out(py, &col(&|c| c.eps1)))?;
+    d.set_item("porosity_change", vec_out(py, &col(&|c| c.porosity_change)))?;
+    d.set_item("debonded", vec_out(py, &col(&|c| c.debonded as f64)))?;
+    match &res.fit {
+        Ok(f) => {
+            d.set_item("fit", if f.bilinear { "bilinear" } else { "linear" })?;
+            d.set_item("p_star", f.p_star)?;
+            d.set_item("fit_error", py.None())?;
+        }
+        Err(e) => {
+            d.set_item("fit", py.None())?;
+            d.set_item("p_star", py.None())?;
+            d.set_item("fit_error", e)?;
+        }
+    }
+    d.set_item("linear", res.linear.map(|l| (l.a, l.b)))?;
+    d.set_item(
+        "bilinear",
+        res.two_lines.map(|(l1, l2, m)| (l1.a, l1.b, l2.a, l2.b, m)),
+    )?;
+    let tests = res
+        .tests
+        .iter()
+        .map(|t| biaxial_dict(py, &t.result))
+        .collect::<PyResult<Vec<_>>>()?;
+    d.set_item("tests", tests)?;
+    let h = match &res.hydrostatic_run {
+        Some(run) => {
+            let h = rows_dict(py, &run.rows)?;
+            h.set_item("p_star", run.p_star)?;
+            h
+        }
+        None => {
+            let h = PyDict::new(py);
+            let p: Vec<f64> = res.hydrostatic.iter().map(|r| r.0).collect();
+            let n: Vec<f64> = res.hydrostatic.iter().map(|r| r.1).collect();
+            h.set_item("p", vec_out(py, &p))?;
+            h.set_item("porosity", vec_out(py, &n))?;
+            h
+        }
+    };
+    d.set_item("hydrostatic", h)?;
     Ok(d)
 }

@@ -20,7 +20,9 @@ use pyo3::prelude::*;
 ///
 /// - ``Cell``: one periodic DEM cell (load, prepare, deform, step, measure).
 /// - ``isotropic``, ``biaxial``: the single-cell lab tests of
-///   ``fe2dem rve test`` on a ``Cell``, returning dicts of numpy arrays.
+///   ``fe2dem rve test`` on a ``Cell``, returning dicts of numpy arrays;
+///   ``envelope``: ``fe2dem rve envelope`` (biaxial tests at several σ3
+///   and the fitted yield envelope).
 /// - ``Case``, ``run``, ``Run``: the coupled run of ``fe2dem run`` and its
 ///   output folder.
 ///
@@ -37,6 +39,7 @@ fn fe2dem_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<run::Run>()?;
     m.add_function(wrap_pyfunction!(lab::isotropic, m)?)?;
     m.add_function(wrap_pyfunction!(lab::biaxial, m)?)?;
+    m.add_function(wrap_pyfunction!(lab::envelope, m)?)?;
     m.add_function(wrap_pyfunction!(run::run, m)?)?;
     m.add("CURVE_COLUMNS", lab::curve_columns())?;
     Ok(())

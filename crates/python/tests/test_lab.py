@@ -77,3 +77,76 @@ def test_bad_options_name_the_argument():
     with pytest.raises(fe2dem.InputError, match="increments must be at least 1"):
         fe2dem.isotropic(cell, 12e6, increments=0)
     assert cell.steps == fe2dem.Cell.load(CELL_A).steps, "no test ran"
+
+
+def rust_e(v):
+    """``v`` as Rust's ``{:.6e}`` prints it (``1.5e7``, not ``1.5e+07``)."""
+    m, e = f"{v:.6e}".split("e")
+    return f"{m}e{int(e)}"
+
+
+ENVELOPE_SIGMA3 = [2e6, 10e6, 15e6]
+ENVELOPE_DIRS = ["sigma3_2e6", "sigma3_1e7", "sigma3_1.5e7"]  # Rust's `{:e}`
+
+
+def test_envelope_matches_rve_envelope(cli, tmp_path):
+    out = tmp_path / "cli"
+    p = cli("rve", "envelope", "--packing", CELL_A,
+            "--sigma3", ",".join(f"{s:g}" for s in ENVELOPE_SIGMA3),
+            "--axial-strain", "0.025", "--out", out)
+    cell = fe2dem.Cell.load(CELL_A)
+    steps = cell.steps
+    r = fe2dem.envelope(cell, ENVELOPE_SIGMA3, axial_strain=0.025)
+    assert cell.steps == steps, "the cell is left as it is"
+    # envelope.csv: the tests with a C*, in the order of sigma3.
+    header, rows = read_csv(out / "envelope.csv")
+    assert header == ["sigma3", "p", "q", "eps1", "porosity_change", "debonded"]
+    found = ~np.isnan(r["p"])
+    assert np.array_equal(r["sigma3"], ENVELOPE_SIGMA3)
+    assert 2 <= len(rows) == found.sum() < len(ENVELOPE_SIGMA3), "a NaN row is tested"
+    for k, name in enumerate(header):
+        want = np.array([row[k] for row in rows])
+        assert np.array_equal(r[name][found], want), name
+    # The per-test folders and the hydrostatic reference.
+    assert len(r["tests"]) == len(ENVELOPE_SIGMA3)
+    for d, t in zip(ENVELOPE_DIRS, r["tests"]):
+        assert_same_curve(out / d / "curve.csv", t)
+    assert_same_curve(out / "hydrostatic" / "curve.csv", r["hydrostatic"])
+    # The fit: stdout's lines, as printed (7 significant digits).
+    lines = p.stdout.splitlines()
+    assert r["fit"] == "linear" and r["fit_error"] is None and r["bilinear"] is None
+    a, b = r["linear"]
+    ps = rust_e(r["p_star"])
+    assert f"linear fit: q = {rust_e(a)} + {rust_e(b)} p, p-intercept {ps} Pa" in lines
+    assert lines[-1] == f"P*: {ps}"
+    # The same reference given as an array: the same tests, nothing rerun.
+    h = r["hydrostatic"]
+    r2 = fe2dem.envelope(cell, ENVELOPE_SIGMA3, axial_strain=0.025,
+                         hydrostatic=np.column_stack([h["p"], h["porosity"]]))
+    assert set(r2["hydrostatic"]) == {"p", "porosity"}
+    for d, t in zip(ENVELOPE_DIRS, r2["tests"]):
+        assert_same_curve(out / d / "curve.csv", t)
+    assert r2["p_star"] == r["p_star"]
+
+
+def test_envelope_bad_arguments_name_them():
+    cell = fe2dem.Cell.load(CELL_A)
+    with pytest.raises(fe2dem.InputError, match="sigma3 needs at least one"):
+        fe2dem.envelope(cell, [])
+    with pytest.raises(fe2dem.InputError, match="sigma3 must be a positive"):
+        fe2dem.envelope(cell, [1e6, -1.0])
+    with pytest.raises(ValueError, match="sigma3.*finite"):
+        fe2dem.envelope(cell, [1e6, np.nan])
+    with pytest.raises(fe2dem.InputError, match="fit must be `auto`"):
+        fe2dem.envelope(cell, [1e6], fit="cubic")
+    with pytest.raises(fe2dem.InputError, match="reference_p_max .* must be above"):
+        fe2dem.envelope(cell, [10e6, 20e6], reference_p_max=5e6)
+    with pytest.raises(fe2dem.InputError, match="axial_strain must be in"):
+        fe2dem.envelope(cell, [1e6], axial_strain=1.5)
+    with pytest.raises(fe2dem.InputError, match="rate must be"):
+        fe2dem.envelope(cell, [1e6], rate=0.0)
+    with pytest.raises(fe2dem.InputError, match="above sigma3"):
+        fe2dem.envelope(cell, [1e6], hydrostatic=[[2e7, 0.4], [3e7, 0.39]])
+    with pytest.raises(ValueError, match="threads"):
+        fe2dem.envelope(cell, [1e6], threads=0)
+    assert cell.steps == fe2dem.Cell.load(CELL_A).steps, "no test ran"

@@ -84,19 +84,50 @@ pub(super) fn run_biaxial(
     out: &Path,
     print_log: bool,
 ) -> anyhow::Result<(labtest::BiaxResult, Option<f64>)> {
-    let s3 = match o.lateral {
+    let s3 = sigma3_of(o);
+    let res = biaxial_result(&mut rve, o, hydro, print_log)?;
+    write_biaxial(out, &res, s3)?;
+    Ok((res, s3))
+}
+
+/// σ3 of a servo-controlled test, None for a fixed lateral width.
+pub(super) fn sigma3_of(o: &labtest::BiaxOptions) -> Option<f64> {
+    match o.lateral {
         labtest::Lateral::Servo(s) => Some(s),
         labtest::Lateral::Fixed => None,
-    };
-    let tag = s3.map(|v| format!("sigma3 {v:.3e}: ")).unwrap_or_default();
-    let res = labtest::biaxial(&mut rve, o, hydro, &mut |m| {
+    }
+}
+
+fn tag_of(s3: Option<f64>) -> String {
+    s3.map(|v| format!("sigma3 {v:.3e}: ")).unwrap_or_default()
+}
+
+/// One biaxial test of `rve`, its log (tagged with σ3) at info level when
+/// `print_log`, else at debug level; a failure is bad input tagged the same.
+pub(super) fn biaxial_result(
+    rve: &mut dem::Rve,
+    o: &labtest::BiaxOptions,
+    hydro: Option<&[(f64, f64)]>,
+    print_log: bool,
+) -> anyhow::Result<labtest::BiaxResult> {
+    let tag = tag_of(sigma3_of(o));
+    labtest::biaxial(rve, o, hydro, &mut |m| {
         if print_log {
             tracing::info!("{tag}{m}")
         } else {
             tracing::debug!("{tag}{m}")
         }
     })
-    .map_err(|e| bad(format!("{tag}{e}")))?;
+    .map_err(|e| bad(format!("{tag}{e}")))
+}
+
+/// The folder of one biaxial test: `curve.csv` and its three charts.
+pub(super) fn write_biaxial(
+    out: &Path,
+    res: &labtest::BiaxResult,
+    s3: Option<f64>,
+) -> anyhow::Result<()> {
+    let tag = tag_of(s3);
     write_curve(out, &res.rows)?;
     let mut vlines = Vec::new();
     if let Some(k) = res.yield_index {
@@ -150,39 +181,5 @@ pub(super) fn run_biaxial(
     if s3.is_some() {
         tracing::debug!("{tag}largest sigma3 error {:.2e}", res.sigma3_error);
     }
-    Ok((res, s3))
-}
-
-/// The hydrostatic reference of an envelope: a copy of the cell brought
-/// isotropically to `p0` (the lowest σ3), then `rve test isotropic` to
-/// `p_max`, written to `dir/curve.csv`. Returns its (p, porosity) rows.
-pub(super) fn hydrostatic_reference(
-    rve: &dem::Rve,
-    p0: f64,
-    p_max: f64,
-    dir: &Path,
-) -> anyhow::Result<Vec<(f64, f64)>> {
-    if !(p_max > p0 && p_max.is_finite()) {
-        return Err(bad(format!(
-            "--reference-p-max ({p_max:.4e} Pa) must be above the lowest sigma3 ({p0:.4e} Pa)"
-        )));
-    }
-    let mut cell = rve.clone();
-    let o = labtest::IsoOptions::new(p_max);
-    let mut stepper = dem::Stepper::new();
-    dem::control::isotropic(&mut cell, &mut stepper, p0, o.servo).map_err(|e| {
-        bad(format!(
-            "bringing the cell to {p0:.4e} Pa for the hydrostatic reference: {e}"
-        ))
-    })?;
-    let res = labtest::isotropic(&mut cell, &o, &mut |m| tracing::debug!("hydrostatic: {m}"));
-    write_curve(dir, &res.rows)?;
-    if let Some(e) = res.failure {
-        return Err(bad(format!("the hydrostatic reference stopped: {e}")));
-    }
-    match res.p_star {
-        Some(p) => println!("hydrostatic reference from {p0:.4e} Pa: P* {p:.6e}"),
-        None => println!("hydrostatic reference from {p0:.4e} Pa: no P* up to {p_max:.4e} Pa"),
-    }
-    Ok(res.rows.iter().map(|r| (r.p, r.porosity)).collect())
+    Ok(())
 }

@@ -9,7 +9,10 @@ mod prepare;
 mod tests;
 
 pub use biaxial::biax_options;
-pub use envelope::envelope;
+pub use envelope::{
+    CStar, EnvelopeFit, EnvelopeOptions, EnvelopeResult, EnvelopeTest, Fit, Reference, Stage,
+    envelope, envelope_data, envelope_options,
+};
 pub use isotropic::{check_reference_start, iso_options, read_hydrostatic};
 pub use prepare::prepare;
 

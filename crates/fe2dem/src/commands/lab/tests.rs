@@ -102,3 +102,54 @@ fn bad_input_is_exit_status_2() {
     let e = test(TestCommand::Biaxial(args)).unwrap_err();
     assert_eq!(super::super::exit_code(&e), 2, "{e:#}");
 }
+
+/// `rve envelope`'s checks, all before anything runs: bad input (exit
+/// status 2) naming the option.
+#[test]
+fn envelope_options_are_checked() {
+    let args = |sigma3: Vec<f64>, fit: &str, reference_p_max: f64| EnvelopeArgs {
+        packing: PackingArgs {
+            packing: PathBuf::new(),
+            material: None,
+        },
+        sigma3,
+        out: PathBuf::new(),
+        axial_strain: 0.05,
+        rate: 1.0,
+        hydrostatic: None,
+        reference_p_max,
+        rel_tol: 0.25,
+        abs_tol: 5e-4,
+        fit: fit.into(),
+        threshold: 0.1,
+        abs_threshold: 2e-4,
+        threads: None,
+    };
+    let o = envelope_options(&args(vec![2e6, 1e6], "bilinear", 40e6), None).unwrap();
+    assert_eq!(o.fit, Fit::Bilinear);
+    assert_eq!(o.reference, Reference::Run { p_max: 40e6 });
+    assert_eq!(o.biax.len(), 2);
+    assert_eq!(o.biax[1].lateral, dem::labtest::Lateral::Servo(1e6));
+    let curve = vec![(0.9e6, 0.2), (5e6, 0.19)];
+    let o = envelope_options(&args(vec![1e6], "auto", f64::NAN), Some(curve.clone())).unwrap();
+    assert_eq!(o.reference, Reference::Curve(curve));
+    for (a, h, want) in [
+        (args(vec![], "auto", 40e6), None, "--sigma3 needs"),
+        (
+            args(vec![1e6, -1.0], "auto", 40e6),
+            None,
+            "--sigma3 must be",
+        ),
+        (args(vec![1e6], "cubic", 40e6), None, "--fit must be"),
+        (args(vec![2e6, 1e6], "auto", 1e6), None, "--reference-p-max"),
+        (
+            args(vec![1e6], "auto", 40e6),
+            Some(vec![(2e6, 0.2), (3e6, 0.19)]),
+            "above sigma3",
+        ),
+    ] {
+        let e = envelope_options(&a, h).unwrap_err();
+        assert_eq!(super::super::exit_code(&e), 2, "{e}");
+        assert!(e.to_string().contains(want), "{e}");
+    }
+}
