@@ -267,14 +267,36 @@ pub(super) unsafe fn force_pass<W: ContactLaw>(
                     scatter4(ap, pi, pj, p, rows);
                     true
                 } else {
+                    // The lanes' outputs go to the block, where the
+                    // portable scatter takes them (the same bits as the
+                    // portable computation of these pairs would give).
+                    let sb = |a: &mut [f64; BLOCK], v: F64x4| {
+                        _mm256_storeu_pd(a.as_mut_ptr().add(o), v.0)
+                    };
+                    sb(&mut block.fx, out.fx);
+                    sb(&mut block.fy, out.fy);
+                    sb(&mut block.ti, out.ti);
+                    sb(&mut block.tj, out.tj);
+                    sb(&mut block.fsv, out.fs_store);
+                    sb(&mut block.fnv, out.fn_store);
+                    if W::BOND_STATE {
+                        let [b0, b1, b2, b3] = out.bond_store.map(|v| v.0);
+                        for (q, r) in rows4(b0, b1, b2, b3).into_iter().enumerate() {
+                            _mm256_storeu_pd(block.bond[o + q].as_mut_ptr(), r);
+                        }
+                    }
+                    let bits = _mm256_movemask_pd(out.rare.0);
+                    for q in 0..4 {
+                        block.rare[o + q] = (bits >> q) & 1 == 1;
+                    }
                     false
                 }
             };
             if !done {
-                // Redone by the portable path, in pair order (the groups
-                // before are scattered already; it reuses only the block
-                // scratch of the groups done).
-                let (t, s) = portable::range(law, block, body, acc, pairs, h, c, p, p + 4);
+                // The group in pair order: its rare pairs by the scalar
+                // law, the others from the lanes (the groups before are
+                // scattered already).
+                let (t, s) = portable::scatter(law, block, acc, pairs, c, p, p - base, 4);
                 tension += t;
                 shear += s;
                 fsp = pairs.fsv.as_mut_ptr();

@@ -44,43 +44,66 @@ pub(crate) fn range<W: ContactLaw>(
             block.rj[q] = bj.r;
         }
         compute(law, block, pairs, c, base, m);
-        // Scatter (and the rare pairs, by the scalar law).
-        for q in 0..m {
-            let p = base + q;
-            let (i, j) = (pi[p] as usize, pj[p] as usize);
-            let (fx, fy, ti, tj) = if block.rare[q] {
-                let (kin, _, _, ai, aj) = kinematics(c.l, c.dt, &gathered(block, q));
-                let (f, ev) = rare(law, &kin, pairs, p, ai, aj);
-                match ev {
-                    Event::BrokeTension => tension += 1,
-                    Event::BrokeShear => shear += 1,
-                    Event::None => {}
-                }
-                let Some([fx, fy, ti, tj]) = f else {
-                    continue;
-                };
-                (fx, fy, ti, tj)
-            } else {
-                if pairs.state[p] == PairState::Open {
-                    continue;
-                }
-                pairs.fsv[p] = block.fsv[q];
-                pairs.fnv[p] = block.fnv[q];
-                if W::BOND_STATE {
-                    pairs.bond[p] = block.bond[q];
-                }
-                (block.fx[q], block.fy[q], block.ti[q], block.tj[q])
-            };
-            let ci = &mut acc[i];
-            ci[0] -= fx;
-            ci[1] -= fy;
-            ci[2] -= ti;
-            let cj = &mut acc[j];
-            cj[0] += fx;
-            cj[1] += fy;
-            cj[2] += tj;
-        }
+        let (t, s) = scatter(law, block, acc, pairs, c, base, 0, m);
+        tension += t;
+        shear += s;
         base += m;
+    }
+    (tension, shear)
+}
+
+/// The scatter phase of a block's computed pairs, entries `q0..q0 + m`
+/// (pairs `p0..p0 + m`), in pair order: each rare pair by the scalar law
+/// ([`rare`]), the others from the block's outputs. The SIMD passes use it
+/// for a group with a rare pair, with the outputs of their own lanes.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(crate) fn scatter<W: ContactLaw>(
+    law: &W,
+    block: &Block,
+    acc: &mut [[f64; 4]],
+    pairs: &mut PairsMut<'_>,
+    c: &Consts,
+    p0: usize,
+    q0: usize,
+    m: usize,
+) -> (u64, u64) {
+    let (pi, pj) = (pairs.i, pairs.j);
+    let (mut tension, mut shear) = (0u64, 0u64);
+    for q in q0..q0 + m {
+        let p = p0 + (q - q0);
+        let (i, j) = (pi[p] as usize, pj[p] as usize);
+        let (fx, fy, ti, tj) = if block.rare[q] {
+            let (kin, _, _, ai, aj) = kinematics(c.l, c.dt, &gathered(block, q));
+            let (f, ev) = rare(law, &kin, pairs, p, ai, aj);
+            match ev {
+                Event::BrokeTension => tension += 1,
+                Event::BrokeShear => shear += 1,
+                Event::None => {}
+            }
+            let Some([fx, fy, ti, tj]) = f else {
+                continue;
+            };
+            (fx, fy, ti, tj)
+        } else {
+            if pairs.state[p] == PairState::Open {
+                continue;
+            }
+            pairs.fsv[p] = block.fsv[q];
+            pairs.fnv[p] = block.fnv[q];
+            if W::BOND_STATE {
+                pairs.bond[p] = block.bond[q];
+            }
+            (block.fx[q], block.fy[q], block.ti[q], block.tj[q])
+        };
+        let ci = &mut acc[i];
+        ci[0] -= fx;
+        ci[1] -= fy;
+        ci[2] -= ti;
+        let cj = &mut acc[j];
+        cj[0] += fx;
+        cj[1] += fy;
+        cj[2] += tj;
     }
     (tension, shear)
 }
