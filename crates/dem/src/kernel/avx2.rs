@@ -1,9 +1,11 @@
 //! The AVX2 force pass: four pairs per group, gathered from the packed
 //! bodies by 4×4 transposes, the pair physics ([`super::pair`]) on
 //! [`F64x4`] lanes, the forces scattered with one vector add per disk. A
-//! group of four that holds a rare pair is redone, in pair order, by
-//! [`portable::range`], as is the tail; so forces reach `acc` in pair order
-//! either way and the bits match the portable path. The gather phase and
+//! group of four that holds a rare pair keeps its lanes' results and goes
+//! through [`portable::scatter`], which does its rare pairs by the scalar
+//! law in pair order; the tail goes through [`portable::range`]. So forces
+//! reach `acc` in pair order either way and the bits match the portable
+//! path. The gather phase and
 //! the scatter transposes also serve the AVX-512 pass.
 
 use super::lane::{F64x4, Lane, Mask};
@@ -203,7 +205,7 @@ pub(super) unsafe fn force_pass<W: ContactLaw>(
         // SAFETY: checked above; base..end is within 0..groups.
         unsafe { gather(block, body, pairs, h, c, base, end) };
         // Phase 2: the law, per group of four, and the scatter of its
-        // forces (a group with a rare pair is redone by the portable path
+        // forces (a group with a rare pair through the portable scatter
         // there, so forces still reach `acc` in pair order). The mutable
         // arrays as raw pointers, taken again after each use of `pairs` by
         // the portable path.

@@ -17,8 +17,9 @@
 //! - [`portable`]: blocks of [`BLOCK`] pairs, gather → compute → scatter;
 //! - `avx2`, `avx512`: the same blocks, gathered by register transposes,
 //!   the law four or eight pairs at a time, the forces scattered from
-//!   registers in pair order; a group holding a rare pair is redone by the
-//!   portable path;
+//!   registers in pair order; a group holding a rare pair goes through the
+//!   portable scatter (AVX2: with its lanes' results, the rare pairs by the
+//!   scalar law; AVX-512: redone by the portable path);
 //! - [`integrate`]: the damped central difference, portable and AVX2.
 
 pub mod lane;

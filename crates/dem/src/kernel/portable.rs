@@ -9,7 +9,7 @@ use crate::contacts::PairState;
 use crate::laws::{ContactLaw, Event, Kinematics, LanePair, PairForce};
 
 /// The portable force pass over pairs `lo..hi`. Also serves the SIMD
-/// passes for their groups with a rare pair and for their tails.
+/// passes for their tails (and AVX-512 for its groups with a rare pair).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn range<W: ContactLaw>(
     law: &W,
