@@ -45,7 +45,6 @@ use crate::homogenize;
 use crate::rve::{Rve, Stepper};
 use nalgebra::Matrix2;
 use serde::{Deserialize, Serialize};
-use std::fmt::Write as _;
 
 /// One row of `curve.csv`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -80,46 +79,6 @@ pub struct Row {
     pub bonds: usize,
     /// Unbalanced-force ratio.
     pub unbalanced: f64,
-}
-
-/// Header of `curve.csv`.
-pub const CSV_HEADER: &str = "eps1,sigma1,sigma3,p,q,porosity,debonded,eps3,eps_v,sigma_xy,\
-debonded_tension,debonded_shear,contacts,bonds,unbalanced";
-
-impl Row {
-    /// The row as a CSV line (no newline); numbers in Rust's shortest
-    /// round-trip form, so reruns compare byte for byte.
-    pub fn csv(&self) -> String {
-        format!(
-            "{:e},{:e},{:e},{:e},{:e},{:e},{},{:e},{:e},{:e},{},{},{},{},{:e}",
-            self.eps1,
-            self.sigma1,
-            self.sigma3,
-            self.p,
-            self.q,
-            self.porosity,
-            self.debonded,
-            self.eps3,
-            self.eps_v,
-            self.sigma_xy,
-            self.debonded_tension,
-            self.debonded_shear,
-            self.contacts,
-            self.bonds,
-            self.unbalanced
-        )
-    }
-}
-
-/// The whole CSV text of a curve.
-pub fn curve_csv(rows: &[Row]) -> String {
-    let mut s = String::with_capacity(160 * (rows.len() + 1));
-    s.push_str(CSV_HEADER);
-    s.push('\n');
-    for r in rows {
-        let _ = writeln!(s, "{}", r.csv());
-    }
-    s
 }
 
 /// The state a test's rows are measured from.

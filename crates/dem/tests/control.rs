@@ -90,10 +90,6 @@ fn drained_biaxial_holds_sigma3() {
         res.sigma3_error
     );
     assert!(mean < 5e-3, "mean sigma3 error {mean}");
-    // Lateral strain follows; the CSV has the required columns.
-    let csv = labtest::curve_csv(&res.rows);
-    assert!(csv.starts_with("eps1,sigma1,sigma3,p,q,porosity,debonded"));
-    assert_eq!(csv.lines().count(), res.rows.len() + 1);
 }
 
 fn reference_dir() -> PathBuf {

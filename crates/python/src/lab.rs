@@ -15,7 +15,7 @@ use std::path::PathBuf;
 
 /// The columns of `curve.csv`, in order.
 pub fn curve_columns() -> Vec<&'static str> {
-    labtest::CSV_HEADER.split(',').collect()
+    fe2dem_lib::output::curve::CURVE_HEADER.split(',').collect()
 }
 
 /// The packing and output folder of the CLI's arguments: unused here (the

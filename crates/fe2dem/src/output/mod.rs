@@ -2,6 +2,7 @@
 //! fields and figures (PNG/SVG).
 
 pub mod csv;
+pub mod curve;
 pub mod plot;
 pub mod schema;
 pub mod vtk;

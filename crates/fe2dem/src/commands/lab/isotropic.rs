@@ -12,7 +12,7 @@ use std::path::Path;
 pub(super) fn write_curve(dir: &Path, rows: &[labtest::Row]) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let path = dir.join("curve.csv");
-    std::fs::write(&path, labtest::curve_csv(rows))
+    std::fs::write(&path, crate::output::curve::curve_csv(rows))
         .with_context(|| format!("writing {}", path.display()))
 }
 
