@@ -140,13 +140,13 @@ fn version_2_checkpoint_is_refused_by_its_version() {
     assert!(o.status.success(), "{}", stderr(&o));
     let ck = out.join("checkpoint.bin");
     let b = std::fs::read(&ck).unwrap();
-    assert_eq!(&b[8..12], &3u32.to_le_bytes());
+    assert_eq!(&b[8..12], &4u32.to_le_bytes());
     let spec = |version| dem::frame::FrameSpec {
         magic: b"FE2DEMCK",
         version,
         what: "fe2dem checkpoint",
     };
-    let payload = dem::frame::decode(&spec(3), &b, 1 << 32).unwrap().payload;
+    let payload = dem::frame::decode(&spec(4), &b, 1 << 32).unwrap().payload;
     std::fs::write(&ck, dem::frame::encode(&spec(2), &payload, 1)).unwrap();
     let (o, t) = fe2dem_run(&case, &out, &["--resume"]);
     assert_refused(&o, t, &["checkpoint.bin", "unsupported version 2"]);
@@ -742,4 +742,34 @@ fn settle_keys_out_of_range_are_refused_naming_the_key() {
         "",
         &["newton.settle_max_steps"],
     );
+}
+
+#[test]
+fn hold_keys_out_of_range_are_refused_naming_the_key_and_line() {
+    for (tag, line, needle) in [
+        // Each inserted on line 18 of the case, after force_tolerance.
+        ("hold_damping", "hold_damping = 1e-9", "newton.hold_damping"),
+        (
+            "hold_damping_neg",
+            "hold_damping = -1.0",
+            "newton.hold_damping",
+        ),
+        ("max_holds", "max_holds = 0", "newton.max_holds"),
+        ("hold_steps", "hold_steps = 1", "newton.hold_steps"),
+        (
+            "hold_iterations",
+            "hold_iterations = 0",
+            "newton.hold_iterations",
+        ),
+    ] {
+        refused_edit(
+            tag,
+            &[(
+                "force_tolerance = 1e-3",
+                &format!("force_tolerance = 1e-3\n{line}"),
+            )],
+            "",
+            &[needle, "line 18"],
+        );
+    }
 }

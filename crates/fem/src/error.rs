@@ -104,6 +104,19 @@ pub enum StepFailure {
         /// The force ratio.
         force_ratio: f64,
     },
+    /// Damped holds ([`crate::Holds`]) did not bring the specimen into
+    /// equilibrium within their limit.
+    #[error(
+        "not in equilibrium after {holds} damped holds (last |R|/|f| = {force_ratio:e}): {last}"
+    )]
+    Unbalanced {
+        /// Holds taken after the first damped pseudo-step.
+        holds: usize,
+        /// Undamped force ratio of the last committed pseudo-step.
+        force_ratio: f64,
+        /// How the last pseudo-step ended.
+        last: String,
+    },
 }
 
 /// Errors of the Newton driver ([`crate::newton::Solver`]).

@@ -32,7 +32,7 @@ pub use material::{BatchMaterial, MaterialError, MaterialResponse};
 pub use materials::linear_elastic::LinearElastic;
 pub use mesh::Mesh;
 pub use newton::{
-    Criterion, FemState, IterationRecord, NewtonSettings, NoiseProbe, NoiseRow, Solver, StepReport,
-    Tangent,
+    Criterion, FemState, Holds, IterationRecord, NewtonSettings, NoiseProbe, NoiseRow, Solver,
+    StepReport, Tangent,
 };
 pub use quadrature::QuadratureRule;

@@ -115,8 +115,14 @@ pub trait BatchMaterial {
     /// A new attempt at a (sub-)step starts from the committed state: the
     /// driver calls this before its first evaluation (also when it retries
     /// a cut step). A material that fixes something per attempt (the DEM
-    /// cells' step count, a reused tangent) starts afresh. Default: nothing.
-    fn begin_attempt(&mut self) {}
+    /// cells' step count, a reused tangent) starts afresh. `min_steps` is
+    /// the least number of DEM steps (or other inner steps) each evaluation
+    /// of the attempt takes: 0 leaves it to the material's own rule; a damped
+    /// hold (`NewtonSettings::holds`) asks for a duration in which the inner
+    /// state can relax. Default: nothing.
+    fn begin_attempt(&mut self, min_steps: u64) {
+        let _ = min_steps;
+    }
 }
 
 /// Checks that the batch sizes agree.

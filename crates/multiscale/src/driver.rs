@@ -131,6 +131,9 @@ pub struct StepRow {
     pub cell_evaluations: u64,
     /// DEM steps in the step, all cells.
     pub dem_steps: u64,
+    /// Damped pseudo-steps committed out of equilibrium on the way to the
+    /// step's end state (`fem::StepReport::holds`; 0 without damped holds).
+    pub holds: usize,
 }
 
 /// What the driver asks of a material besides [`BatchMaterial`]: the
@@ -451,6 +454,7 @@ impl<M: RunMaterial> BiaxialRun<M> {
             force_ratio: report.accepted_force_ratio(),
             cell_evaluations: after.cell_evaluations - before.cell_evaluations,
             dem_steps: after.dem_steps - before.dem_steps,
+            holds: report.holds.len(),
         };
         self.rows.push(row);
         self.last_report = Some(report);

@@ -80,6 +80,9 @@ fn settle(cell: &mut Rve, rule: Settle) -> u64 {
 struct PointScratch {
     /// DEM steps fixed for the attempt (0: not yet).
     fixed_steps: u64,
+    /// Least DEM steps of each evaluation in this attempt (a damped hold's
+    /// duration, [`BatchMaterial::begin_attempt`]; 0: the rule alone).
+    min_steps: u64,
     /// Tangent of the attempt (relaxed, blend or FD), reused by its later
     /// iterations.
     fd: Option<Matrix4<f64>>,
@@ -394,6 +397,7 @@ impl DemMaterial {
     fn reset_attempt(&mut self) {
         for p in &mut self.points {
             p.fixed_steps = 0;
+            p.min_steps = 0;
             p.fd = None;
         }
     }
@@ -566,8 +570,11 @@ impl BatchMaterial for DemMaterial {
         Ok(())
     }
 
-    fn begin_attempt(&mut self) {
+    fn begin_attempt(&mut self, min_steps: u64) {
         self.reset_attempt();
+        for p in &mut self.points {
+            p.min_steps = min_steps;
+        }
     }
 
     fn commit(&mut self) {
@@ -631,7 +638,8 @@ fn evaluate_point(
                 }
                 point.fixed_steps
             }
-        };
+        }
+        .max(point.min_steps);
         STEPPER.with_borrow_mut(|st| st.apply_increment_over(trial, grad, n));
         n
     };

@@ -43,6 +43,7 @@ fn step_dict<'py>(py: Python<'py>, r: &StepRow, total: usize) -> PyResult<Bound<
     d.set_item("force_ratio", r.force_ratio)?;
     d.set_item("cell_evaluations", r.cell_evaluations)?;
     d.set_item("dem_steps", r.dem_steps)?;
+    d.set_item("holds", r.holds)?;
     Ok(d)
 }
 

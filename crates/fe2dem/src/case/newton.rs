@@ -83,6 +83,22 @@ pub struct NewtonTable {
     /// `line_search`: backtrack when a full correction increases ‖R‖ (at
     /// most 2 extra evaluations). Default false.
     pub line_search: bool,
+    /// `hold_damping`: η of the damped holds, the fallback of a sub-step
+    /// that does not converge (`docs/model.md`, "Damped holds"): it is
+    /// taken as pseudo-steps damped by η times the committed stiffness until
+    /// an iterate is in equilibrium. 0 turns it off; otherwise in
+    /// [1e-3, 1e3]. Default 0.5.
+    pub hold_damping: f64,
+    /// `max_holds`: most holds (pseudo-steps at a held boundary) per damped
+    /// sub-step before the step fails, in 1..=10000. Default 100.
+    pub max_holds: usize,
+    /// `hold_steps`: least DEM steps of each cell evaluation in a hold, in
+    /// 2..=1000000. Default 2.
+    pub hold_steps: u64,
+    /// `hold_iterations`: Newton iterations of each damped pseudo-step
+    /// before it is committed as it is, in 1..=1000 (and at most
+    /// `max_iterations`). Default 10.
+    pub hold_iterations: usize,
     /// `secant_floor`: the secant stiffness along a probed direction is kept
     /// at or above this fraction of the base tangent's (default 0.05;
     /// negative values let the secant follow a softening cell).
@@ -171,6 +187,10 @@ impl Default for NewtonTable {
             settle_ratio: 0.0,
             settle_max_steps: 5000,
             line_search: false,
+            hold_damping: fem::Holds::default().damping,
+            max_holds: fem::Holds::default().max_holds,
+            hold_steps: fem::Holds::default().min_steps,
+            hold_iterations: fem::Holds::default().iterations,
             secant_floor: 0.05,
             secant_base: SecantBase::Affine,
             secant_min_step: 0.1,
@@ -239,6 +259,50 @@ impl NewtonTable {
                 "newton",
                 "blend_weight",
                 format!("must be in [0, 1], found {}", n.blend_weight),
+            ));
+        }
+        if !(n.hold_damping == 0.0
+            || (n.hold_damping.is_finite() && (1e-3..=1e3).contains(&n.hold_damping)))
+        {
+            return Err(key_err(
+                text,
+                source,
+                "newton",
+                "hold_damping",
+                format!(
+                    "must be 0 (off) or in [1e-3, 1e3], found {:?}",
+                    n.hold_damping
+                ),
+            ));
+        }
+        if !(1..=10_000).contains(&n.max_holds) {
+            return Err(key_err(
+                text,
+                source,
+                "newton",
+                "max_holds",
+                format!("must be in 1..=10000, found {}", n.max_holds),
+            ));
+        }
+        if !(2..=1_000_000).contains(&n.hold_steps) {
+            return Err(key_err(
+                text,
+                source,
+                "newton",
+                "hold_steps",
+                format!("must be in 2..=1000000, found {}", n.hold_steps),
+            ));
+        }
+        if !(1..=MAX_ITERATIONS).contains(&n.hold_iterations) {
+            return Err(key_err(
+                text,
+                source,
+                "newton",
+                "hold_iterations",
+                format!(
+                    "must be in 1..={MAX_ITERATIONS}, found {}",
+                    n.hold_iterations
+                ),
             ));
         }
         if let Err((key, reason)) = self.cell_options().validate() {
@@ -326,6 +390,12 @@ impl NewtonTable {
                 _ => fem::Tangent::Material,
             },
             line_search: n.line_search,
+            holds: fem::Holds {
+                damping: n.hold_damping,
+                max_holds: n.max_holds,
+                min_steps: n.hold_steps,
+                iterations: n.hold_iterations,
+            },
             ..Default::default()
         }
     }

@@ -332,9 +332,9 @@ impl BatchMaterial for RankMaterial {
         self.local.commit();
     }
 
-    fn begin_attempt(&mut self) {
-        self.tell_all(&Order::BeginAttempt);
-        self.local.begin_attempt();
+    fn begin_attempt(&mut self, min_steps: u64) {
+        self.tell_all(&Order::BeginAttempt { min_steps });
+        self.local.begin_attempt(min_steps);
     }
 }
 
@@ -496,7 +496,7 @@ pub(crate) fn serve_block(mut m: DemMaterial) -> bool {
                     },
                 );
             }
-            Command::BeginAttempt => m.begin_attempt(),
+            Command::BeginAttempt { min_steps } => m.begin_attempt(min_steps),
             Command::Commit => m.commit(),
             Command::MarkLoadStep => m.mark_load_step(),
             Command::Counters => {

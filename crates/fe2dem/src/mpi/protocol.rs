@@ -34,7 +34,7 @@ pub(crate) enum Order<'a> {
     /// Evaluate the block at its ∇Δu (reply [`Reply::Evaluated`]).
     Evaluate { grad: &'a [Matrix2<f64>] },
     /// [`fem::BatchMaterial::begin_attempt`].
-    BeginAttempt,
+    BeginAttempt { min_steps: u64 },
     /// [`fem::BatchMaterial::commit`].
     Commit,
     /// [`multiscale::DemMaterial::mark_load_step`].
@@ -75,7 +75,9 @@ pub(crate) enum Command {
     Evaluate {
         grad: Vec<Matrix2<f64>>,
     },
-    BeginAttempt,
+    BeginAttempt {
+        min_steps: u64,
+    },
     Commit,
     MarkLoadStep,
     Counters,
@@ -266,8 +268,11 @@ mod tests {
             Command::Cells { points } => assert_eq!(points, vec![2]),
             c => panic!("{c:?}"),
         }
+        match round_trip(&Order::BeginAttempt { min_steps: 120 }) {
+            Command::BeginAttempt { min_steps } => assert_eq!(min_steps, 120),
+            c => panic!("{c:?}"),
+        }
         let unit = [
-            (Order::BeginAttempt, "BeginAttempt"),
             (Order::Commit, "Commit"),
             (Order::MarkLoadStep, "MarkLoadStep"),
             (Order::Counters, "Counters"),

@@ -69,7 +69,7 @@ pub fn gauss_values(o: &GaussPointOutput) -> [f64; 20] {
 /// `global.csv`: one row per load step (`docs/cli.md`).
 pub fn global_csv(rows: &[StepRow]) -> String {
     let mut s = String::from(
-        "step,eps1,eps3,eps_v,porosity,sigma1,sigma3,p,q,debonded_total,debonded_step,newton_iterations,debonded_tension_step,debonded_shear_step,cuts,unconverged,force_ratio,cell_evaluations,dem_steps\n",
+        "step,eps1,eps3,eps_v,porosity,sigma1,sigma3,p,q,debonded_total,debonded_step,newton_iterations,debonded_tension_step,debonded_shear_step,cuts,unconverged,force_ratio,cell_evaluations,dem_steps,holds\n",
     );
     for r in rows {
         let _ = write!(s, "{},", r.step);
@@ -88,7 +88,7 @@ pub fn global_csv(rows: &[StepRow]) -> String {
         }
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{},{},{:e},{},{}",
+            "{},{},{},{},{},{},{},{:e},{},{},{}",
             r.debond_total.total(),
             r.debond_step.total(),
             r.newton_iterations,
@@ -98,7 +98,8 @@ pub fn global_csv(rows: &[StepRow]) -> String {
             r.unconverged,
             r.force_ratio,
             r.cell_evaluations,
-            r.dem_steps
+            r.dem_steps,
+            r.holds
         );
     }
     s

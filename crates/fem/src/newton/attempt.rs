@@ -34,21 +34,42 @@ impl From<NewtonError> for Attempt {
     }
 }
 
+/// A damped pseudo-step ([`super::Holds`]): η and the least inner steps of
+/// each evaluation.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Damped {
+    pub eta: f64,
+    pub min_steps: u64,
+    /// Iterations after which the pseudo-step is committed as it is.
+    pub iterations: usize,
+}
+
+/// How an attempt ended well.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Reached {
+    /// The criterion on the undamped residual: equilibrium.
+    Equilibrium,
+    /// Only the damped residual of a pseudo-step met it.
+    PseudoStep,
+}
+
 impl Solver {
-    /// One attempt at the sub-step [s0, s1]; on success Δu is left in the
-    /// scratch, uncommitted.
+    /// One attempt at the sub-step [s0, s1], undamped (`damped` None) or as
+    /// a damped pseudo-step; on success Δu is left in the scratch,
+    /// uncommitted.
     pub(super) fn attempt<M: BatchMaterial>(
         &mut self,
         load: &LoadStep,
         s0: f64,
         s1: f64,
         mat: &mut M,
-    ) -> Result<Vec<IterationRecord>, Attempt> {
+        damped: Option<Damped>,
+    ) -> Result<(Vec<IterationRecord>, Reached), Attempt> {
         let mesh = &self.state.mesh;
         let settings = self.settings;
         let sc = &mut self.scratch;
         sc.prepare(mesh, load, s0, s1)?;
-        mat.begin_attempt();
+        mat.begin_attempt(damped.map_or(0, |d| d.min_steps));
         if let Some(c) = &self.state.converged_response {
             sc.responses.copy_from_slice(c);
         }
@@ -62,6 +83,11 @@ impl Solver {
                 .extend(sc.responses.iter().map(SecantPoint::committed));
         }
         sc.assemble(mesh, load, s1, settings.load_stiffness);
+        if let Some(d) = damped {
+            sc.begin_damping(d.eta);
+            sc.add_damping();
+        }
+        let line_search = settings.line_search && damped.is_none();
         let target = Target {
             mesh,
             load,
@@ -81,7 +107,7 @@ impl Solver {
             if settings.aitken {
                 aitken.relax(iteration, &mut sc.rhs, &sc.constrained);
             }
-            if settings.line_search {
+            if line_search {
                 du_prev.clear();
                 du_prev.extend_from_slice(&sc.du);
             }
@@ -98,7 +124,9 @@ impl Solver {
                 Ok(r) => r,
                 Err(e) => return Err(e.with_rows(rows)),
             };
-            if let (true, Some(r0)) = (settings.line_search, rows.last().map(|r| r.force_ratio))
+            sc.add_damping();
+            let damped_ratio = sc.damped_ratio();
+            if let (true, Some(r0)) = (line_search, rows.last().map(|r| r.force_ratio))
                 && force_ratio > r0
                 && force_ratio.is_finite()
             {
@@ -112,21 +140,34 @@ impl Solver {
                 displacement_ratio,
                 force_ratio,
             };
-            tracing::debug!(
-                "  iteration {iteration}: |du|/|Du| = {displacement_ratio:.4e}, |R|/|f| = {force_ratio:.4e}"
-            );
+            if damped.is_some() {
+                tracing::debug!(
+                    "  iteration {iteration}: |du|/|Du| = {displacement_ratio:.4e}, |R|/|f| = {force_ratio:.4e}, damped {damped_ratio:.4e}"
+                );
+            } else {
+                tracing::debug!(
+                    "  iteration {iteration}: |du|/|Du| = {displacement_ratio:.4e}, |R|/|f| = {force_ratio:.4e}"
+                );
+            }
             rows.push(row);
-            if !force_ratio.is_finite() || force_ratio > settings.divergence_limit {
+            let worst = force_ratio.max(damped_ratio);
+            if !worst.is_finite() || damped_ratio > settings.divergence_limit {
                 return Err(Attempt::Retry(
                     StepFailure::Diverged {
                         iteration,
-                        force_ratio,
+                        force_ratio: worst,
                     },
                     rows,
                 ));
             }
             if settings.criterion.met(displacement_ratio, force_ratio) {
-                return Ok(rows);
+                return Ok((rows, Reached::Equilibrium));
+            }
+            if let Some(d) = damped
+                && (iteration >= d.iterations
+                    || settings.criterion.met(displacement_ratio, damped_ratio))
+            {
+                return Ok((rows, Reached::PseudoStep));
             }
         }
         let last = rows.last().copied().unwrap_or(IterationRecord {

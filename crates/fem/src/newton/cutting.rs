@@ -6,6 +6,7 @@ use nalgebra::Matrix2;
 
 use super::Solver;
 use super::attempt::Attempt;
+use super::hold::HoldOutcome;
 use super::report::{FailedAttempt, StepReport, SubStep};
 use super::scratch::evaluate_checked;
 use crate::bc::{GlobalResponse, LoadStep, check_rigid_modes};
@@ -59,14 +60,15 @@ impl Solver {
             failures: Vec::new(),
             response: GlobalResponse::default(),
             unconverged: 0,
+            holds: Vec::new(),
         };
         let mut level = self.state.substep_level.min(self.settings.max_cuts as u32);
         let mut s = 0.0_f64;
         while s < 1.0 {
             let size = 0.5_f64.powi(level as i32);
             let to = (s + size).min(1.0);
-            match self.attempt(load, s, to, mat) {
-                Ok(rows) => {
+            match self.attempt(load, s, to, mat, None) {
+                Ok((rows, _)) => {
                     report.iterations += rows.len();
                     self.commit(mat);
                     report.substeps.push(SubStep {
@@ -84,6 +86,31 @@ impl Solver {
                 }
                 Err(Attempt::Retry(reason, rows)) => {
                     report.iterations += rows.len();
+                    let (reason, rows) = if self.settings.holds.enabled() {
+                        tracing::warn!(
+                            "load step {}: sub-step [{s:.6}, {to:.6}]: {reason}; trying damped holds",
+                            step + 1
+                        );
+                        report.failures.push(FailedAttempt {
+                            from: s,
+                            to,
+                            reason,
+                            iterations: rows,
+                        });
+                        match self.damped_substep(load, s, to, mat, &mut report)? {
+                            HoldOutcome::Balanced => {
+                                s = to;
+                                continue;
+                            }
+                            HoldOutcome::NotStarted(reason) => {
+                                let rows =
+                                    report.failures.pop().map_or(Vec::new(), |f| f.iterations);
+                                (reason, rows)
+                            }
+                        }
+                    } else {
+                        (reason, rows)
+                    };
                     let at_smallest = level as usize >= self.settings.max_cuts;
                     if at_smallest
                         && self.settings.accept_unconverged

@@ -51,6 +51,7 @@
 mod aitken;
 mod attempt;
 mod cutting;
+mod hold;
 mod line_search;
 mod lu;
 mod probe;
@@ -62,7 +63,7 @@ mod state;
 
 pub use report::{FailedAttempt, IterationRecord, NoiseProbe, NoiseRow, StepReport, SubStep};
 pub(crate) use scratch::Scratch;
-pub use settings::{Criterion, NewtonSettings, Tangent};
+pub use settings::{Criterion, Holds, NewtonSettings, Tangent};
 pub use state::FemState;
 
 use crate::error::NewtonError;

@@ -34,7 +34,7 @@ impl Solver {
         };
         let sc = &mut self.scratch;
         sc.prepare(mesh, load, 0.0, 1.0)?;
-        mat.begin_attempt();
+        mat.begin_attempt(0);
         sc.responses.copy_from_slice(conv);
         sc.assemble(mesh, load, 1.0, settings.load_stiffness);
         let fatal = |a: Attempt| match a {

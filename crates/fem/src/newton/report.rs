@@ -59,6 +59,11 @@ pub struct StepReport {
     /// Sub-steps accepted without convergence
     /// ([`super::NewtonSettings::accept_unconverged`]).
     pub unconverged: usize,
+    /// Damped pseudo-steps committed on the way to an equilibrium state
+    /// ([`super::Holds`]): not equilibrium states themselves, so apart
+    /// from `substeps` (the last pseudo-step of a damped sub-step, which
+    /// meets the force test, is in `substeps`).
+    pub holds: Vec<SubStep>,
 }
 
 impl StepReport {
@@ -104,6 +109,16 @@ impl std::fmt::Display for StepReport {
         for a in &self.failures {
             writeln!(f, "  abandoned [{:.6}, {:.6}]: {}", a.from, a.to, a.reason)?;
             table(f, &a.iterations)?;
+        }
+        for (k, h) in self.holds.iter().enumerate() {
+            writeln!(
+                f,
+                "  damped pseudo-step {} at [{:.6}, {:.6}] (not in equilibrium)",
+                k + 1,
+                h.from,
+                h.to
+            )?;
+            table(f, &h.iterations)?;
         }
         for s in &self.substeps {
             writeln!(f, "  sub-step [{:.6}, {:.6}]", s.from, s.to)?;

@@ -41,6 +41,11 @@ pub(crate) struct Scratch {
     /// Secant memory per Gauss point: the last probed G and σ and the
     /// current D ([`super::Tangent::Secant`]).
     pub(super) secant: Vec<SecantPoint>,
+    /// η K_c of a damped pseudo-step (same pattern as `values`; empty when
+    /// undamped, [`super::Holds`]).
+    pub(super) damp: Vec<f64>,
+    /// The damping force η K_c Δu at the current Δu (zero when undamped).
+    pub(super) damping_force: Vec<f64>,
 }
 
 /// The fixed inputs of every evaluation in one sub-step attempt.
@@ -80,6 +85,8 @@ impl Scratch {
             grads: vec![Matrix2::zeros(); ng],
             responses: vec![MaterialResponse::zeros(); ng],
             secant: Vec::new(),
+            damp: Vec::new(),
+            damping_force: vec![0.0; n],
         })
     }
 
@@ -101,6 +108,8 @@ impl Scratch {
         }
         self.geom.update(mesh)?;
         self.du.fill(0.0);
+        self.damp.clear();
+        self.damping_force.fill(0.0);
         Ok(())
     }
 
@@ -140,10 +149,44 @@ impl Scratch {
 
     /// ‖R_free‖/max(‖f_int‖, ‖f_ext‖).
     pub fn force_ratio(&self) -> f64 {
+        self.ratio(false)
+    }
+
+    /// The same ratio of the damped residual R − η K_c Δu
+    /// ([`super::Holds`]; equal to [`Scratch::force_ratio`] when undamped).
+    pub(super) fn damped_ratio(&self) -> f64 {
+        self.ratio(true)
+    }
+
+    /// Starts a damped pseudo-step: η K_c from the values just assembled at
+    /// the committed state.
+    pub(super) fn begin_damping(&mut self, eta: f64) {
+        self.damp.clear();
+        self.damp.extend(self.values.iter().map(|v| eta * v));
+        self.damping_force.fill(0.0);
+    }
+
+    /// Adds η K_c to the assembled tangent and updates the damping force
+    /// at the current Δu (nothing when undamped).
+    pub(super) fn add_damping(&mut self) {
+        if self.damp.is_empty() {
+            return;
+        }
+        for (v, c) in self.values.iter_mut().zip(&self.damp) {
+            *v += c;
+        }
+        self.pattern
+            .mul(&self.damp, &self.du, &mut self.damping_force);
+    }
+
+    fn ratio(&self, damped: bool) -> f64 {
         let mut r2 = 0.0;
         for i in 0..self.f_int.len() {
             if !self.constrained[i] {
-                let r = self.f_ext[i] - self.f_int[i];
+                let mut r = self.f_ext[i] - self.f_int[i];
+                if damped {
+                    r -= self.damping_force[i];
+                }
                 r2 += r * r;
             }
         }
@@ -176,7 +219,7 @@ impl Scratch {
             }
         }
         for i in 0..n {
-            self.rhs[i] = self.f_ext[i] - self.f_int[i];
+            self.rhs[i] = self.f_ext[i] - self.f_int[i] - self.damping_force[i];
         }
         // δu_c = ū_c − Δu_c: the whole prescribed increment in the
         // predictor, zero afterwards.

@@ -107,6 +107,64 @@ pub struct NewtonSettings {
     /// last one is kept (the next iteration goes on from it).
     #[serde(default)]
     pub line_search: bool,
+    /// Damped holds, the fallback of a sub-step that does not converge
+    /// (see [`Holds`]; on by default, `damping = 0` turns them off).
+    #[serde(default)]
+    pub holds: Holds,
+}
+
+/// Damped holds: when a displacement-controlled sub-step does not converge,
+/// the driver takes it instead as a short pseudo-time history in which the
+/// specimen may move only against a damping force −η K_c v, K_c the
+/// stiffness assembled at the last committed state and v the increment of
+/// the pseudo-step (stiffness-proportional, so a rigid motion is not
+/// damped). The first pseudo-step applies the sub-step's prescribed
+/// increment; each later one (a hold) keeps the boundary where it is and
+/// lets the material relax for at least `min_steps` inner steps. Every
+/// pseudo-step is solved by Newton on the damped residual R − η K_c v and
+/// committed; the sub-step ends, in equilibrium, as soon as an iterate's
+/// undamped residual meets the criterion. A pseudo-step is not an
+/// equilibrium state and is reported apart ([`super::StepReport::holds`]).
+/// The damping decides the pseudo-time path, not the end state's balance:
+/// the end state meets the same force test as any converged step.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Holds {
+    /// η, the damping as a multiple of the committed stiffness; 0 is off.
+    pub damping: f64,
+    /// Most holds after the first pseudo-step before the step fails.
+    pub max_holds: usize,
+    /// Least inner (DEM) steps of each evaluation in a hold.
+    pub min_steps: u64,
+    /// Newton iterations of a pseudo-step before it is committed as it is
+    /// (sooner if its damped residual meets the criterion). A pseudo-step
+    /// is a point on the way, not a result: committing it unconverged only
+    /// changes the pseudo-time path, and the sub-step still ends only at an
+    /// iterate in equilibrium.
+    pub iterations: usize,
+}
+
+/// On, with η₀ = 0.5 and 10 iterations per pseudo-step: the study of
+/// `docs/newton_study.md` section 9 (the demo's step 20 and Case I's band
+/// steps).
+impl Default for Holds {
+    fn default() -> Self {
+        Self {
+            damping: 0.5,
+            max_holds: 100,
+            min_steps: 2,
+            // One iteration per hold stalls at 3-5 % on the demo's step 20:
+            // the relaxed tangent is too soft for a 2-step hold's response
+            // (docs/newton_study.md section 9).
+            iterations: 10,
+        }
+    }
+}
+
+impl Holds {
+    /// Whether the fallback is on.
+    pub fn enabled(&self) -> bool {
+        self.damping > 0.0
+    }
 }
 
 /// The tangent the Newton iterations assemble.
@@ -148,6 +206,7 @@ impl Default for NewtonSettings {
             accept_unconverged: false,
             tangent: Tangent::Material,
             line_search: false,
+            holds: Holds::default(),
         }
     }
 }
