@@ -17,7 +17,7 @@
 use fem::material::{BatchMaterial, MaterialError, MaterialResponse};
 use fem::{
     Biaxial, Criterion, Holds, LinearElastic, LoadStep, Mesh, NewtonError, NewtonSettings, Solver,
-    StepFailure,
+    StepFailure, StepReport,
 };
 use nalgebra::Matrix2;
 
@@ -96,6 +96,15 @@ fn setup(eta: f64, tol: f64, s0: f64) -> (Solver, FirstAttemptFails<LinearElasti
     (Solver::new(mesh, settings(eta, tol)).unwrap(), mat, load)
 }
 
+/// The undamped force ratio at the end of each pseudo-step, in order.
+fn end_ratios(rep: &StepReport) -> Vec<f64> {
+    rep.holds
+        .iter()
+        .chain(&rep.substeps)
+        .map(|s| s.iterations.last().unwrap().force_ratio)
+        .collect()
+}
+
 #[test]
 fn each_pseudo_step_shrinks_the_residual_by_eta_over_one_plus_eta() {
     for eta in [1.0, 0.5] {
@@ -104,13 +113,7 @@ fn each_pseudo_step_shrinks_the_residual_by_eta_over_one_plus_eta() {
         let (mut solver, mut mat, load) = setup(eta, 1e-7, (1.0 + 1e-4) * SIGMA3);
         let rep = solver.step(&load, &mut mat).unwrap();
         println!("{rep}");
-        // Undamped ratio at the end of each pseudo-step, in order.
-        let ratios: Vec<f64> = rep
-            .holds
-            .iter()
-            .chain(&rep.substeps)
-            .map(|s| s.iterations.last().unwrap().force_ratio)
-            .collect();
+        let ratios = end_ratios(&rep);
         assert!(ratios.len() >= 3, "{ratios:?}");
         let mut e = eta;
         for (j, w) in ratios.windows(2).enumerate() {
@@ -219,12 +222,7 @@ fn a_failed_pseudo_step_is_retried_with_four_times_the_damping() {
     let rep = solver.step(&load, &mut mat).unwrap();
     assert_eq!(rep.failures.len(), 2, "{rep}");
     assert_eq!(rep.substeps.len(), 1);
-    let ratios: Vec<f64> = rep
-        .holds
-        .iter()
-        .chain(&rep.substeps)
-        .map(|s| s.iterations.last().unwrap().force_ratio)
-        .collect();
+    let ratios = end_ratios(&rep);
     let c = ratios[1] / ratios[0];
     let q = 4.0 * eta / (1.0 + 4.0 * eta);
     assert!(

@@ -510,7 +510,7 @@ impl Stepping<'_> {
             "{step},{step_wall:.3},{cell_s:.3},{:.4}",
             cell_s / step_wall.max(1e-12)
         );
-        let msg = format!(
+        let mut msg = format!(
             "eps1 {:.2}% q {:.2} MPa, {} Newton it, {} cells, debonded {}",
             100.0 * row.eps1,
             row.q / 1e6,
@@ -518,6 +518,9 @@ impl Stepping<'_> {
             row.cell_evaluations,
             row.debond_step.total()
         );
+        if row.holds > 0 {
+            msg.push_str(&format!(", {} damped holds", row.holds));
+        }
         if row.unconverged > 0 {
             self.log.line(&format!(
                 "WARNING load step {step}: {} sub-step(s) accepted WITHOUT convergence (newton.accept_unconverged, for diagnosis; explained in README, \"Quick start\", the paragraph \"Newton converges when the force ratio ...\")",
