@@ -74,8 +74,12 @@ def test_callback_stop_keeps_the_checkpoint_and_resumes_identically(cli, tiny_ca
 def test_ctrl_c_stops_cleanly(cli, tiny_case, tmp_path):
     """Ctrl-C as the signal arriving while the run works (not inside the
     callback): the run stops after the load step in progress, KeyboardInterrupt
-    is raised, and --resume finishes it to the CLI's files."""
-    case = tiny_case(steps=3)
+    is raised, and --resume finishes it to the CLI's files. Ten steps (about
+    0.7 s) leave the timer thread time to send the signal while the run
+    works, on a loaded machine as well (with 3 steps, 0.2 s, it once came
+    after the run had ended)."""
+    n = 10
+    case = tiny_case(steps=n)
     cli("run", case, "--out", tmp_path / "cli", "--no-report")
     started = threading.Event()
 
@@ -88,13 +92,13 @@ def test_ctrl_c_stops_cleanly(cli, tiny_case, tmp_path):
         fe2dem.run(case, out=tmp_path / "py", progress=progress)
     timer.join()
     done = len(fe2dem.Run(tmp_path / "py").global_table()["step"])
-    assert 1 <= done <= 3
+    assert 1 <= done <= n
     assert (tmp_path / "py" / "checkpoint.bin").is_file()
     log = (tmp_path / "py" / "run.log").read_text()
-    assert done == 3 or "stopped after load step" in log
-    if done < 3:
+    assert done == n or "stopped after load step" in log
+    if done < n:
         fe2dem.run(case, out=tmp_path / "py", resume=True)
-    same_files(tmp_path / "cli", tmp_path / "py", COMPARED + ["gauss/step_0003.csv"])
+    same_files(tmp_path / "cli", tmp_path / "py", COMPARED + [f"gauss/step_{n:04d}.csv"])
 
 
 def test_case_errors_carry_key_and_line(tiny_case, tmp_path):
