@@ -761,6 +761,8 @@ fn hold_keys_out_of_range_are_refused_naming_the_key_and_line() {
             "hold_iterations = 0",
             "newton.hold_iterations",
         ),
+        ("hold_after", "hold_after = 0", "newton.hold_after"),
+        ("hold_after_big", "hold_after = 1001", "newton.hold_after"),
     ] {
         refused_edit(
             tag,

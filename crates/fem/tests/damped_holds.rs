@@ -71,6 +71,7 @@ fn settings(eta: f64, tol: f64) -> NewtonSettings {
             max_holds: 60,
             min_steps: 37,
             iterations: 5,
+            after: 5,
         },
         ..Default::default()
     }
@@ -254,4 +255,78 @@ fn a_first_pseudo_step_that_cannot_start_falls_back_to_cutting() {
     );
     // 1 undamped attempt, then η₀, 4η₀, 16η₀, 64η₀: 5 in all.
     assert_eq!(mat.attempts, 5);
+}
+
+/// `inner` with its tangent scaled by `factor`: too stiff a tangent makes
+/// Newton a fixed-point iteration that contracts by 1 − 1/factor.
+struct StiffTangent<M> {
+    inner: M,
+    factor: f64,
+}
+
+impl<M: BatchMaterial> BatchMaterial for StiffTangent<M> {
+    fn len(&self) -> usize {
+        self.inner.len()
+    }
+    fn evaluate(
+        &mut self,
+        grad_du: &[Matrix2<f64>],
+        out: &mut [MaterialResponse],
+    ) -> Result<(), MaterialError> {
+        self.inner.evaluate(grad_du, out)?;
+        for r in out.iter_mut() {
+            r.tangent *= self.factor;
+        }
+        Ok(())
+    }
+    fn commit(&mut self) {
+        self.inner.commit();
+    }
+    fn begin_attempt(&mut self, min_steps: u64) {
+        self.inner.begin_attempt(min_steps);
+    }
+}
+
+/// With holds on, the undamped iteration gets `holds.after` iterations
+/// before the holds take the sub-step over; with holds off it gets all of
+/// `max_iterations` (and converges there, slowly: contraction 3/4 per
+/// iteration with a tangent 4 × too stiff, so 0.75^3 ≈ 0.42 of the first
+/// residual is left after 3 iterations, far above the 1e-3 test).
+#[test]
+fn the_undamped_iteration_hands_over_to_the_holds_after_its_own_limit() {
+    let make = |damping: f64| {
+        let mesh = Mesh::rectangle(0.05, 0.05, 4, 4).unwrap();
+        let inner = LinearElastic::with_initial_stress(
+            mesh.n_gauss_points(),
+            E,
+            0.25,
+            -1.5 * SIGMA3 * Matrix2::identity(),
+        );
+        let load = LoadStep::biaxial(&mesh, &Biaxial::from_strain_increment(&mesh, SIGMA3, 0.0));
+        let mut s = settings(damping, 1e-3);
+        s.max_iterations = 60;
+        s.holds.after = 3;
+        let mat = StiffTangent { inner, factor: 4.0 };
+        (Solver::new(mesh, s).unwrap(), mat, load)
+    };
+    let (mut solver, mut mat, load) = make(0.5);
+    let rep = solver.step(&load, &mut mat).unwrap();
+    let first = &rep.failures[0];
+    assert_eq!(first.iterations.len(), 3);
+    assert!(
+        matches!(
+            first.reason,
+            StepFailure::NotConverged { iterations: 3, .. }
+        ),
+        "{}",
+        first.reason
+    );
+    assert!(!rep.holds.is_empty() || rep.substeps.len() == 1);
+    assert!(rep.accepted_force_ratio() < 1e-3);
+
+    let (mut solver, mut mat, load) = make(0.0);
+    let rep = solver.step(&load, &mut mat).unwrap();
+    assert!(rep.failures.is_empty(), "{:?}", rep.failures.len());
+    let n = rep.substeps[0].iterations.len();
+    assert!(n > 3 && n <= 60, "{n} iterations");
 }

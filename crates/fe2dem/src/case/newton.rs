@@ -97,8 +97,13 @@ pub struct NewtonTable {
     pub hold_steps: u64,
     /// `hold_iterations`: Newton iterations of each damped pseudo-step
     /// before it is committed as it is, in 1..=1000 (and at most
-    /// `max_iterations`). Default 10.
+    /// `max_iterations`). Default 5.
     pub hold_iterations: usize,
+    /// `hold_after`: undamped Newton iterations of a sub-step before the
+    /// damped holds take it over, in 1..=1000 (at most `max_iterations`,
+    /// which stays the limit with holds off or when they cannot start).
+    /// Default 5.
+    pub hold_after: usize,
     /// `secant_floor`: the secant stiffness along a probed direction is kept
     /// at or above this fraction of the base tangent's (default 0.05;
     /// negative values let the secant follow a softening cell).
@@ -191,6 +196,7 @@ impl Default for NewtonTable {
             max_holds: fem::Holds::default().max_holds,
             hold_steps: fem::Holds::default().min_steps,
             hold_iterations: fem::Holds::default().iterations,
+            hold_after: fem::Holds::default().after,
             secant_floor: 0.05,
             secant_base: SecantBase::Affine,
             secant_min_step: 0.1,
@@ -305,6 +311,15 @@ impl NewtonTable {
                 ),
             ));
         }
+        if !(1..=MAX_ITERATIONS).contains(&n.hold_after) {
+            return Err(key_err(
+                text,
+                source,
+                "newton",
+                "hold_after",
+                format!("must be in 1..={MAX_ITERATIONS}, found {}", n.hold_after),
+            ));
+        }
         if let Err((key, reason)) = self.cell_options().validate() {
             return Err(key_err(text, source, "newton", key, reason));
         }
@@ -395,6 +410,7 @@ impl NewtonTable {
                 max_holds: n.max_holds,
                 min_steps: n.hold_steps,
                 iterations: n.hold_iterations,
+                after: n.hold_after,
             },
             ..Default::default()
         }

@@ -98,7 +98,13 @@ impl Solver {
         let mut rows: Vec<IterationRecord> = Vec::new();
         let mut aitken = Aitken::new();
         let mut du_prev: Vec<f64> = Vec::new();
-        for iteration in 1..=settings.max_iterations {
+        // An undamped attempt that the holds would take over stops sooner.
+        let limit = if damped.is_none() && settings.holds.enabled() {
+            settings.holds.after.clamp(1, settings.max_iterations)
+        } else {
+            settings.max_iterations
+        };
+        for iteration in 1..=limit {
             sc.factorise()?;
             sc.solve()?;
             // The convergence test takes the Newton correction itself: a
@@ -177,7 +183,7 @@ impl Solver {
         });
         Err(Attempt::Retry(
             StepFailure::NotConverged {
-                iterations: settings.max_iterations,
+                iterations: limit,
                 displacement_ratio: last.displacement_ratio,
                 force_ratio: last.force_ratio,
             },

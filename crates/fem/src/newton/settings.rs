@@ -141,11 +141,22 @@ pub struct Holds {
     /// changes the pseudo-time path, and the sub-step still ends only at an
     /// iterate in equilibrium.
     pub iterations: usize,
+    /// Undamped iterations of a sub-step before it is handed to the holds
+    /// (with holds off, or when they cannot start, the sub-step has
+    /// `max_iterations` before it is halved). Past the peak the undamped
+    /// iteration rarely recovers once it stalls, and each of its
+    /// evaluations runs the whole increment's DEM steps.
+    #[serde(default = "default_hold_after")]
+    pub after: usize,
 }
 
-/// On, with η₀ = 0.5 and 10 iterations per pseudo-step: the study of
-/// `docs/newton_study.md` section 9 (the demo's step 20 and Case I's band
-/// steps).
+fn default_hold_after() -> usize {
+    Holds::default().after
+}
+
+/// On, with η₀ = 0.5, 5 undamped iterations before the holds and 5
+/// iterations per pseudo-step: the study of `docs/newton_study.md`
+/// section 9 (the demo's step 20, Case I's band steps, and Case I in full).
 impl Default for Holds {
     fn default() -> Self {
         Self {
@@ -153,9 +164,12 @@ impl Default for Holds {
             max_holds: 100,
             min_steps: 2,
             // One iteration per hold stalls at 3-5 % on the demo's step 20:
-            // the relaxed tangent is too soft for a 2-step hold's response
-            // (docs/newton_study.md section 9).
-            iterations: 10,
+            // the relaxed tangent is too soft for a 2-step hold's response;
+            // 5 (with 5 undamped before) takes Case I's band step in 134
+            // iterations and 2.6 M DEM steps against 182 and 4.4 M with 10
+            // (and 15) (docs/newton_study.md section 9).
+            iterations: 5,
+            after: 5,
         }
     }
 }
