@@ -4,7 +4,8 @@
 # copies BASE_RUN to NAME, sets loading.axial_strain (one step further than
 # BASE_RUN) and the keys (each must already be in BASE_RUN/case.toml, which
 # lists every key resolved), and resumes it; the log is NAME.log.
-# VERB=-vv logs every iteration (what holds_summary.py reads).
+# VERB=-vv logs every iteration (what holds_summary.py reads); THREADS="--threads N"
+# sets the thread count. The last line of NAME.log is the wall and user CPU time.
 set -euo pipefail
 VERB=${VERB:--v}
 BIN=$1; BASE=$2; NAME=$3; STRAIN=$4; KV=${5:-}
@@ -16,5 +17,5 @@ for p in "${P[@]}"; do
   grep -q "^$k = " "$NAME/case.toml" || { echo "no key $k in $NAME/case.toml" >&2; exit 2; }
   sed -i "s/^$k = .*/$k = $v/" "$NAME/case.toml"
 done
-/usr/bin/time -f "%e s wall" "$BIN" run "$NAME/case.toml" --out "$NAME" --resume --no-report $VERB > "$NAME.log" 2>&1
+/usr/bin/time -f "%e s wall %U s user" "$BIN" run "$NAME/case.toml" --out "$NAME" --resume --no-report $VERB ${THREADS:-} > "$NAME.log" 2>&1
 tail -2 "$NAME.log"

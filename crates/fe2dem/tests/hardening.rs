@@ -763,6 +763,11 @@ fn hold_keys_out_of_range_are_refused_naming_the_key_and_line() {
         ),
         ("hold_after", "hold_after = 0", "newton.hold_after"),
         ("hold_after_big", "hold_after = 1001", "newton.hold_after"),
+        (
+            "hold_tangent",
+            "hold_tangent = \"sometimes\"",
+            "newton.hold_tangent",
+        ),
     ] {
         refused_edit(
             tag,

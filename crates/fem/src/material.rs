@@ -119,7 +119,9 @@ pub trait BatchMaterial {
     /// the least number of DEM steps (or other inner steps) each evaluation
     /// of the attempt takes: 0 leaves it to the material's own rule; a damped
     /// hold (`NewtonSettings::holds`) asks for a duration in which the inner
-    /// state can relax. Default: nothing.
+    /// state can relax. `min_steps > 0` marks a hold: only the holds ask for
+    /// it (the DEM cells then compute their tangent once per attempt).
+    /// Default: nothing.
     fn begin_attempt(&mut self, min_steps: u64) {
         let _ = min_steps;
     }

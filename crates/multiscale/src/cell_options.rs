@@ -131,6 +131,29 @@ pub struct CellOptions {
     pub steps: StepRule,
     /// Settling of the cells at each commit (default off).
     pub settle: Settle,
+    /// How often a damped hold recomputes the relaxed or blend tangent
+    /// (an attempt with `min_steps > 0`, [`fem::BatchMaterial::begin_attempt`]).
+    #[serde(default)]
+    pub hold_tangent: HoldTangent,
+}
+
+/// The relaxed (or blend) tangent within the damped holds
+/// (`docs/model.md`, "Damped holds"). A hold's evaluations take a few DEM
+/// steps, and a relaxed tangent costs about half a 100-step evaluation
+/// (`docs/newton_study.md` section 4), so at every evaluation the tangent
+/// is most of a hold's work.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum HoldTangent {
+    /// As outside the holds (`per_iteration` of [`CellTangent`]).
+    Evaluation,
+    /// Once per pseudo-step, at its first evaluation (the default: Case I's
+    /// band step in 128 iterations and 2.2 times less CPU than at every
+    /// evaluation's 134, `docs/newton_study.md` section 9).
+    #[default]
+    PseudoStep,
+    /// Kept through the holds: the tangent of the first pseudo-step's
+    /// last evaluation (the one its commit left), once per damped sub-step.
+    Kept,
 }
 
 impl CellOptions {

@@ -49,7 +49,9 @@ use nalgebra::{Matrix2, Matrix4};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-pub use crate::cell_options::{CellOptions, CellTangent, SETTLE_CHUNK, Settle, StepRule};
+pub use crate::cell_options::{
+    CellOptions, CellTangent, HoldTangent, SETTLE_CHUNK, Settle, StepRule,
+};
 
 thread_local! {
     /// Per-thread DEM scratch; allocated once per worker thread.
@@ -92,6 +94,19 @@ struct PointScratch {
     extra: u64,
     /// The relaxed tangent failed and the affine one stood in.
     fallback: bool,
+    /// The tangent of this attempt is computed once (a damped hold,
+    /// [`HoldTangent`]), whatever `per_iteration` says.
+    once: bool,
+}
+
+impl PointScratch {
+    /// Forgets what the last attempt fixed (the symbolic cache stays).
+    fn reset(&mut self) {
+        self.fixed_steps = 0;
+        self.min_steps = 0;
+        self.fd = None;
+        self.once = false;
+    }
 }
 
 /// (σxx, σyy, σxy) of a tension-positive stress.
@@ -396,9 +411,7 @@ impl DemMaterial {
 
     fn reset_attempt(&mut self) {
         for p in &mut self.points {
-            p.fixed_steps = 0;
-            p.min_steps = 0;
-            p.fd = None;
+            p.reset();
         }
     }
 
@@ -571,9 +584,21 @@ impl BatchMaterial for DemMaterial {
     }
 
     fn begin_attempt(&mut self, min_steps: u64) {
-        self.reset_attempt();
+        let hold = min_steps > 0;
         for p in &mut self.points {
+            let kept = p.fd;
+            p.reset();
             p.min_steps = min_steps;
+            if hold {
+                match self.options.hold_tangent {
+                    HoldTangent::Evaluation => {}
+                    HoldTangent::PseudoStep => p.once = true,
+                    HoldTangent::Kept => {
+                        p.once = true;
+                        p.fd = kept;
+                    }
+                }
+            }
         }
     }
 
@@ -582,7 +607,15 @@ impl BatchMaterial for DemMaterial {
             return;
         }
         self.trial_ready = false;
-        self.reset_attempt();
+        // A kept hold tangent survives the pseudo-step's commit; every other
+        // attempt starts afresh (begin_attempt).
+        for p in &mut self.points {
+            let kept = p.fd;
+            p.reset();
+            if self.options.hold_tangent == HoldTangent::Kept {
+                p.fd = kept;
+            }
+        }
         std::mem::swap(&mut self.trial, &mut self.state.cells);
         let rule = self.options.settle;
         if rule.ratio > 0.0 {
@@ -650,7 +683,7 @@ fn evaluate_point(
         CellTangent::Relaxed {
             sliding,
             per_iteration,
-        } => match (point.fd, per_iteration || zero) {
+        } => match (point.fd, (per_iteration && !point.once) || zero) {
             (Some(d), false) => d,
             _ => {
                 let d = relaxed_or_affine(trial, sliding, &mut point.cache, &mut fallback);
@@ -662,7 +695,7 @@ fn evaluate_point(
             sliding,
             weight,
             per_iteration,
-        } => match (point.fd, per_iteration || zero) {
+        } => match (point.fd, (per_iteration && !point.once) || zero) {
             (Some(d), false) => d,
             _ => {
                 let r = relaxed_or_affine(trial, sliding, &mut point.cache, &mut fallback);

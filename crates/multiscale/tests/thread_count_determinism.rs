@@ -94,6 +94,7 @@ fn relaxed_and_fd_tangents_with_the_per_attempt_rule_give_identical_bits() {
                 ratio: 0.01,
                 max_steps: 5000,
             },
+            ..CellOptions::default()
         };
         let a = run_with(1, cells);
         compare(&a, &run_with(2, cells));

@@ -104,6 +104,11 @@ pub struct NewtonTable {
     /// which stays the limit with holds off or when they cannot start).
     /// Default 5.
     pub hold_after: usize,
+    /// `hold_tangent`: how often a damped hold recomputes the relaxed or
+    /// blend tangent: "evaluation" (as `tangent_every` says),
+    /// "pseudo_step" (once per pseudo-step; default) or "kept" (the one
+    /// the first pseudo-step ended with, through all the holds).
+    pub hold_tangent: HoldTangentKind,
     /// `secant_floor`: the secant stiffness along a probed direction is kept
     /// at or above this fraction of the base tangent's (default 0.05;
     /// negative values let the secant follow a softening cell).
@@ -153,6 +158,18 @@ pub enum SlidingKind {
     Coulomb,
 }
 
+/// `hold_tangent` ([`multiscale::HoldTangent`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HoldTangentKind {
+    /// As outside the holds.
+    Evaluation,
+    /// Once per pseudo-step.
+    PseudoStep,
+    /// Kept through the holds.
+    Kept,
+}
+
 /// When the relaxed, blend or FD tangent is recomputed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -197,6 +214,7 @@ impl Default for NewtonTable {
             hold_steps: fem::Holds::default().min_steps,
             hold_iterations: fem::Holds::default().iterations,
             hold_after: fem::Holds::default().after,
+            hold_tangent: HoldTangentKind::PseudoStep,
             secant_floor: 0.05,
             secant_base: SecantBase::Affine,
             secant_min_step: 0.1,
@@ -453,6 +471,11 @@ impl NewtonTable {
             settle: multiscale::Settle {
                 ratio: n.settle_ratio,
                 max_steps: n.settle_max_steps,
+            },
+            hold_tangent: match n.hold_tangent {
+                HoldTangentKind::Evaluation => multiscale::HoldTangent::Evaluation,
+                HoldTangentKind::PseudoStep => multiscale::HoldTangent::PseudoStep,
+                HoldTangentKind::Kept => multiscale::HoldTangent::Kept,
             },
         }
     }

@@ -1,0 +1,95 @@
+//! The relaxed tangent within damped holds ([`multiscale::HoldTangent`],
+//! `docs/model.md`, "Damped holds"): an attempt that asks for
+//! `min_steps > 0` is a hold, and the cells compute its tangent once
+//! ("pseudo_step"), keep the one from before the holds ("kept"), or follow
+//! `per_iteration` as any other attempt ("evaluation"). Attempts that are
+//! not holds are never affected. Checked on the perturbed-lattice test cell
+//! (two radii, jittered: its relaxed tangent moves with its configuration,
+//! so that a recomputed tangent differs from a reused one in its bits).
+
+mod common;
+
+use fem::{BatchMaterial, MaterialResponse};
+use multiscale::{CellOptions, CellTangent, DemMaterial, HoldTangent};
+use nalgebra::{Matrix2, Matrix4};
+
+fn material(hold_tangent: HoldTangent) -> DemMaterial {
+    let mut cell = common::small_cell().clone();
+    cell.set_cohesion(5e9, 5e9);
+    let mut mat = DemMaterial::new(vec![cell]);
+    mat.set_options(CellOptions {
+        tangent: CellTangent::Relaxed {
+            sliding: dem::tangent::SlidingRule::Free,
+            per_iteration: true,
+        },
+        hold_tangent,
+        ..CellOptions::default()
+    });
+    mat
+}
+
+fn tangent(mat: &mut DemMaterial, eyy: f64) -> Matrix4<f64> {
+    let mut out = [MaterialResponse::zeros()];
+    mat.evaluate(&[Matrix2::new(0.0, 0.0, 0.0, eyy)], &mut out)
+        .expect("evaluation");
+    out[0].tangent
+}
+
+/// The tangents of: an undamped attempt (two evaluations, the second
+/// committed), then a hold (two evaluations), then the same hold's commit
+/// and a second hold (one evaluation).
+fn sequence(hold_tangent: HoldTangent) -> [Matrix4<f64>; 5] {
+    let mut mat = material(hold_tangent);
+    mat.begin_attempt(0);
+    let a1 = tangent(&mut mat, -1e-3);
+    let a2 = tangent(&mut mat, -1.2e-3);
+    mat.commit();
+    mat.begin_attempt(2);
+    let h1 = tangent(&mut mat, -1e-4);
+    let h2 = tangent(&mut mat, -2e-4);
+    mat.commit();
+    mat.begin_attempt(2);
+    let h3 = tangent(&mut mat, -1e-4);
+    [a1, a2, h1, h2, h3]
+}
+
+#[test]
+fn a_hold_computes_its_tangent_as_its_policy_says_and_other_attempts_do_not_change() {
+    let [a1, a2, h1, h2, h3] = sequence(HoldTangent::Evaluation);
+    // The reference: recomputed at every evaluation, so every one differs.
+    assert_ne!(a1, a2);
+    assert_ne!(a2, h1);
+    assert_ne!(h1, h2);
+    assert_ne!(h2, h3);
+
+    let [b1, b2, p1, p2, p3] = sequence(HoldTangent::PseudoStep);
+    // Outside the holds nothing changes, bit for bit.
+    assert_eq!((b1, b2), (a1, a2));
+    // The hold's first evaluation computes it afresh (the same bits as the
+    // reference, from the same state), the later ones reuse it.
+    assert_eq!(p1, h1);
+    assert_eq!(p2, p1);
+    // A new pseudo-step computes its own.
+    assert_ne!(p3, p2);
+
+    let [c1, c2, k1, k2, k3] = sequence(HoldTangent::Kept);
+    assert_eq!((c1, c2), (a1, a2));
+    // The holds keep the tangent that the committed attempt ended with.
+    assert_eq!(k1, a2);
+    assert_eq!(k2, a2);
+    assert_eq!(k3, a2);
+}
+
+/// A kept tangent does not leak into the next undamped attempt.
+#[test]
+fn an_undamped_attempt_after_kept_holds_computes_its_own_tangent() {
+    let mut mat = material(HoldTangent::Kept);
+    mat.begin_attempt(0);
+    let a = tangent(&mut mat, -1e-3);
+    mat.commit();
+    mat.begin_attempt(2);
+    assert_eq!(tangent(&mut mat, -1e-4), a);
+    mat.commit();
+    mat.begin_attempt(0);
+    assert_ne!(tangent(&mut mat, -1e-3), a);
+}
