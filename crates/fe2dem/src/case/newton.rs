@@ -23,8 +23,10 @@ pub struct NewtonTable {
     pub tolerance: f64,
     /// `force_tolerance` of the force ratio (default 1e-2).
     pub force_tolerance: f64,
-    /// `max_iterations` per (sub-)step before it is cut (default 40: the
-    /// steps in which a band forms take 15–30; `docs/newton_study.md`).
+    /// `max_iterations` per (sub-)step before it is cut, with holds off or
+    /// when they cannot start (default 40: without holds the steps in which
+    /// a band forms take 15–30; `docs/newton_study.md`). With holds on, the
+    /// undamped iteration stops at `hold_after`.
     pub max_iterations: usize,
     /// `max_cuts`: the smallest sub-step is 2^−max_cuts of a step (default 4).
     pub max_cuts: usize,
