@@ -13,7 +13,7 @@ mod common;
 
 use common::{FixedTangent, Nonlinear};
 use fem::materials::linear_elastic::plane_strain_stiffness;
-use fem::{Biaxial, Criterion, LoadStep, Mesh, NewtonError, NewtonSettings, Solver};
+use fem::{Biaxial, Criterion, Holds, LoadStep, Mesh, NewtonError, NewtonSettings, Solver};
 use nalgebra::Matrix2;
 
 const SIGMA3: f64 = 1e6;
@@ -30,6 +30,12 @@ fn solve(line_search: bool, soft: bool) -> Result<(usize, Vec<f64>), NewtonError
         max_cuts: 0,
         aitken: false,
         line_search,
+        // The line search alone: with holds on, the undamped iteration
+        // would hand the step to them after `holds.after` iterations.
+        holds: Holds {
+            damping: 0.0,
+            ..Holds::default()
+        },
         ..Default::default()
     };
     let mut solver = Solver::new(mesh, settings)?;
