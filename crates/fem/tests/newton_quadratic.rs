@@ -15,7 +15,7 @@
 mod common;
 
 use common::Nonlinear;
-use fem::{Biaxial, Criterion, LoadStep, Mesh, NewtonSettings, Solver};
+use fem::{Biaxial, Criterion, Holds, LoadStep, Mesh, NewtonSettings, Solver};
 use nalgebra::Matrix2;
 
 fn force_ratios(load_stiffness: bool) -> Vec<f64> {
@@ -39,6 +39,11 @@ fn force_ratios(load_stiffness: bool) -> Vec<f64> {
         max_iterations: 60,
         max_cuts: 0,
         load_stiffness,
+        // The undamped iteration's own rate: no handing over to the holds.
+        holds: Holds {
+            damping: 0.0,
+            ..Holds::default()
+        },
         ..Default::default()
     };
     let load = LoadStep::biaxial(&mesh, &Biaxial::from_strain_increment(&mesh, sigma3, 1e-2));

@@ -15,7 +15,7 @@ mod common;
 
 use common::{FixedTangent, Nonlinear};
 use fem::materials::linear_elastic::plane_strain_stiffness;
-use fem::{Biaxial, Criterion, LoadStep, Mesh, NewtonSettings, Solver, StepReport, Tangent};
+use fem::{Biaxial, Criterion, Holds, LoadStep, Mesh, NewtonSettings, Solver, StepReport, Tangent};
 use nalgebra::Matrix2;
 
 const SIGMA3: f64 = 1e6;
@@ -45,6 +45,11 @@ fn run(tangent: Tangent, fixed: bool) -> (Vec<StepReport>, Vec<f64>) {
         max_iterations: 400,
         max_cuts: 0,
         tangent,
+        // The undamped iteration's own counts: no handing over to the holds.
+        holds: Holds {
+            damping: 0.0,
+            ..Holds::default()
+        },
         ..Default::default()
     };
     let mut solver = Solver::new(mesh, settings).unwrap();
