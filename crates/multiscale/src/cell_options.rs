@@ -144,12 +144,16 @@ pub struct CellOptions {
 /// is most of a hold's work.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum HoldTangent {
-    /// As outside the holds (`per_iteration` of [`CellTangent`]).
-    Evaluation,
-    /// Once per pseudo-step, at its first evaluation (the default: Case I's
-    /// band step in 128 iterations and 2.2 times less CPU than at every
-    /// evaluation's 134, `docs/newton_study.md` section 9).
+    /// As outside the holds (`per_iteration` of [`CellTangent`]). The
+    /// default: the holds it needs are fewer where it matters, at the first
+    /// peak (Case I's step 17: 2 holds, against 33 once per pseudo-step,
+    /// whose extra DEM time spreads the peak's burst of bond breaking over
+    /// four steps; `docs/newton_study.md` section 10).
     #[default]
+    Evaluation,
+    /// Once per pseudo-step, at its first evaluation: cheaper per hold
+    /// (Case I's band step 18 in 128 iterations and 2.2 times less CPU than
+    /// at every evaluation's 134), but more holds at the peak.
     PseudoStep,
     /// Kept through the holds: the tangent of the first pseudo-step's
     /// last evaluation (the one its commit left), once per damped sub-step.
