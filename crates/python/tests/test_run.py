@@ -72,21 +72,28 @@ def test_callback_stop_keeps_the_checkpoint_and_resumes_identically(cli, tiny_ca
 
 
 def test_ctrl_c_stops_cleanly(cli, tiny_case, tmp_path):
-    """Ctrl-C as the signal arriving while the run works (not inside the
-    callback): the run stops after the load step in progress, KeyboardInterrupt
-    is raised, and --resume finishes it to the CLI's files. Ten steps (about
-    0.7 s) leave the timer thread time to send the signal while the run
-    works, on a loaded machine as well (with 3 steps, 0.2 s, it once came
-    after the run had ended)."""
+    """Ctrl-C as the signal (not an exception of the callback): the run stops
+    after the load step in progress, KeyboardInterrupt is raised, and --resume
+    finishes it to the CLI's files. The first step's callback waits until the
+    timer thread has sent the signal, so that it lands while the run is under
+    way on any machine (a timer alone raced a fast run: on an idle machine the
+    10 steps took 0.1 s and the signal came after them)."""
     n = 10
     case = tiny_case(steps=n)
     cli("run", case, "--out", tmp_path / "cli", "--no-report")
     started = threading.Event()
+    sent = threading.Event()
 
     def progress(s):
         started.set()
+        sent.wait(30)
 
-    timer = threading.Thread(target=lambda: started.wait(30) and _thread.interrupt_main())
+    def interrupt():
+        if started.wait(30):
+            _thread.interrupt_main()
+            sent.set()
+
+    timer = threading.Thread(target=interrupt)
     timer.start()
     with pytest.raises(KeyboardInterrupt):
         fe2dem.run(case, out=tmp_path / "py", progress=progress)
