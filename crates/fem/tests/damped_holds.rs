@@ -14,7 +14,11 @@
 //! configuration moves between pseudo-steps by strains of 1e-10 here, and
 //! the ratio's scale by < 1e-4 (the departure allowed below, relative).
 
+mod common;
+
+use common::FixedTangent;
 use fem::material::{BatchMaterial, MaterialError, MaterialResponse};
+use fem::materials::linear_elastic::plane_strain_stiffness;
 use fem::{
     Biaxial, Criterion, Holds, LinearElastic, LoadStep, Mesh, NewtonError, NewtonSettings, Solver,
     StepFailure, StepReport,
@@ -257,36 +261,6 @@ fn a_first_pseudo_step_that_cannot_start_falls_back_to_cutting() {
     assert_eq!(mat.attempts, 5);
 }
 
-/// `inner` with its tangent scaled by `factor`: too stiff a tangent makes
-/// Newton a fixed-point iteration that contracts by 1 − 1/factor.
-struct StiffTangent<M> {
-    inner: M,
-    factor: f64,
-}
-
-impl<M: BatchMaterial> BatchMaterial for StiffTangent<M> {
-    fn len(&self) -> usize {
-        self.inner.len()
-    }
-    fn evaluate(
-        &mut self,
-        grad_du: &[Matrix2<f64>],
-        out: &mut [MaterialResponse],
-    ) -> Result<(), MaterialError> {
-        self.inner.evaluate(grad_du, out)?;
-        for r in out.iter_mut() {
-            r.tangent *= self.factor;
-        }
-        Ok(())
-    }
-    fn commit(&mut self) {
-        self.inner.commit();
-    }
-    fn begin_attempt(&mut self, min_steps: u64) {
-        self.inner.begin_attempt(min_steps);
-    }
-}
-
 /// With holds on, the undamped iteration gets `holds.after` iterations
 /// before the holds take the sub-step over; with holds off it gets all of
 /// `max_iterations` (and converges there, slowly: contraction 3/4 per
@@ -306,7 +280,10 @@ fn the_undamped_iteration_hands_over_to_the_holds_after_its_own_limit() {
         let mut s = settings(damping, 1e-3);
         s.max_iterations = 60;
         s.holds.after = 3;
-        let mat = StiffTangent { inner, factor: 4.0 };
+        let mat = FixedTangent {
+            inner,
+            d: 4.0 * plane_strain_stiffness(E, 0.25),
+        };
         (Solver::new(mesh, s).unwrap(), mat, load)
     };
     let (mut solver, mut mat, load) = make(0.5);
