@@ -4,6 +4,7 @@ stopped run must resume to the uninterrupted result, and case errors carry
 the CLI's message with the key and line."""
 
 import _thread
+import signal
 import threading
 
 import numpy as np
@@ -93,11 +94,17 @@ def test_ctrl_c_stops_cleanly(cli, tiny_case, tmp_path):
             _thread.interrupt_main()
             sent.set()
 
+    # A process started in the background inherits SIGINT ignored, and then
+    # interrupt_main does nothing: install Python's own handler for the test.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Thread(target=interrupt)
     timer.start()
-    with pytest.raises(KeyboardInterrupt):
-        fe2dem.run(case, out=tmp_path / "py", progress=progress)
-    timer.join()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            fe2dem.run(case, out=tmp_path / "py", progress=progress)
+    finally:
+        timer.join()
+        signal.signal(signal.SIGINT, previous)
     done = len(fe2dem.Run(tmp_path / "py").global_table()["step"])
     assert 1 <= done <= n
     assert (tmp_path / "py" / "checkpoint.bin").is_file()
