@@ -156,7 +156,7 @@ fn default_hold_after() -> usize {
 
 /// On, with η₀ = 0.5, 5 undamped iterations before the holds and 5
 /// iterations per pseudo-step: the study of `docs/newton_study.md`
-/// section 9 (the demo's step 20, Case I's band steps, and Case I in full).
+/// sections 9 and 10 (the demo, Case I's band steps, and Case I in full).
 impl Default for Holds {
     fn default() -> Self {
         Self {
