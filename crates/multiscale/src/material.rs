@@ -100,11 +100,14 @@ struct PointScratch {
 }
 
 impl PointScratch {
-    /// Forgets what the last attempt fixed (the symbolic cache stays).
-    fn reset(&mut self) {
+    /// Forgets what the last attempt fixed (the symbolic cache stays, and
+    /// the tangent too with `keep_tangent`).
+    fn reset(&mut self, keep_tangent: bool) {
         self.fixed_steps = 0;
         self.min_steps = 0;
-        self.fd = None;
+        if !keep_tangent {
+            self.fd = None;
+        }
         self.once = false;
     }
 }
@@ -411,7 +414,7 @@ impl DemMaterial {
 
     fn reset_attempt(&mut self) {
         for p in &mut self.points {
-            p.reset();
+            p.reset(false);
         }
     }
 
@@ -585,20 +588,11 @@ impl BatchMaterial for DemMaterial {
 
     fn begin_attempt(&mut self, min_steps: u64) {
         let hold = min_steps > 0;
+        let rule = self.options.hold_tangent;
         for p in &mut self.points {
-            let kept = p.fd;
-            p.reset();
+            p.reset(hold && rule == HoldTangent::Kept);
             p.min_steps = min_steps;
-            if hold {
-                match self.options.hold_tangent {
-                    HoldTangent::Evaluation => {}
-                    HoldTangent::PseudoStep => p.once = true,
-                    HoldTangent::Kept => {
-                        p.once = true;
-                        p.fd = kept;
-                    }
-                }
-            }
+            p.once = hold && rule != HoldTangent::Evaluation;
         }
     }
 
@@ -609,12 +603,9 @@ impl BatchMaterial for DemMaterial {
         self.trial_ready = false;
         // A kept hold tangent survives the pseudo-step's commit; every other
         // attempt starts afresh (begin_attempt).
+        let keep = self.options.hold_tangent == HoldTangent::Kept;
         for p in &mut self.points {
-            let kept = p.fd;
-            p.reset();
-            if self.options.hold_tangent == HoldTangent::Kept {
-                p.fd = kept;
-            }
+            p.reset(keep);
         }
         std::mem::swap(&mut self.trial, &mut self.state.cells);
         let rule = self.options.settle;

@@ -301,45 +301,17 @@ impl NewtonTable {
                 ),
             ));
         }
-        if !(1..=10_000).contains(&n.max_holds) {
-            return Err(key_err(
-                text,
-                source,
-                "newton",
-                "max_holds",
-                format!("must be in 1..=10000, found {}", n.max_holds),
-            ));
-        }
-        if !(2..=1_000_000).contains(&n.hold_steps) {
-            return Err(key_err(
-                text,
-                source,
-                "newton",
-                "hold_steps",
-                format!("must be in 2..=1000000, found {}", n.hold_steps),
-            ));
-        }
-        if !(1..=MAX_ITERATIONS).contains(&n.hold_iterations) {
-            return Err(key_err(
-                text,
-                source,
-                "newton",
-                "hold_iterations",
-                format!(
-                    "must be in 1..={MAX_ITERATIONS}, found {}",
-                    n.hold_iterations
-                ),
-            ));
-        }
-        if !(1..=MAX_ITERATIONS).contains(&n.hold_after) {
-            return Err(key_err(
-                text,
-                source,
-                "newton",
-                "hold_after",
-                format!("must be in 1..={MAX_ITERATIONS}, found {}", n.hold_after),
-            ));
-        }
+        in_range(text, source, "max_holds", n.max_holds, 1, 10_000)?;
+        in_range(text, source, "hold_steps", n.hold_steps, 2, 1_000_000)?;
+        in_range(
+            text,
+            source,
+            "hold_iterations",
+            n.hold_iterations,
+            1,
+            MAX_ITERATIONS,
+        )?;
+        in_range(text, source, "hold_after", n.hold_after, 1, MAX_ITERATIONS)?;
         if let Err((key, reason)) = self.cell_options().validate() {
             return Err(key_err(text, source, "newton", key, reason));
         }
@@ -481,4 +453,25 @@ impl NewtonTable {
             },
         }
     }
+}
+
+/// An integer key within lo..=hi, or the error naming it and its line.
+fn in_range<T: PartialOrd + std::fmt::Display>(
+    text: &str,
+    source: &str,
+    key: &str,
+    value: T,
+    lo: T,
+    hi: T,
+) -> anyhow::Result<()> {
+    if lo <= value && value <= hi {
+        return Ok(());
+    }
+    Err(key_err(
+        text,
+        source,
+        "newton",
+        key,
+        format!("must be in {lo}..={hi}, found {value}"),
+    ))
 }
