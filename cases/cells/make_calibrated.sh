@@ -14,3 +14,13 @@ for s in 1 2 3 4 5; do
   "$F" rve test isotropic --packing "$OUT/A_10MPa_cal_s$s.pack" --p-max 40e6 \
     --out "${TMPDIR:-/tmp}/fe2dem_iso_cal_s$s" | tail -1
 done
+
+# The calibrated cells at the other sigma3 of Table 2, as the paper makes
+# them: the seed-2 cell (the one of the five that meets every Table 2 figure
+# at 10 MPa) unloaded (1-7.5 MPa) or loaded (15, 20 MPa) isotropically, bonds
+# intact. A few seconds each.
+for p in 1 2 5 7.5 15 20; do
+  "$F" rve prepare --type A --pressure 10e6 --seed 2 --calibrated \
+    --to-pressure "${p}e6" --out "$OUT/A_${p}MPa_cal.pack"
+  "$F" rve info "$OUT/A_${p}MPa_cal.pack" --json
+done

@@ -388,6 +388,15 @@ fn every_figure_of_a_tiny_run_and_identical_regeneration() {
     }
     let ct = js["clearest_band"]["tilt_deg"].as_f64().unwrap();
     assert!((ct - t).abs() <= 2.0, "clearest tilt {ct}");
+    // The paper's row of the run's table2_case, for the campaign (Table 2,
+    // Case I: 10 MPa, type A, yield at 1.8 %, N peak at 1.9 %).
+    assert_eq!(js["paper"]["case"], "I", "{}", js["paper"]);
+    assert_eq!(js["paper"]["sigma3_mpa"].as_f64(), Some(10.0));
+    assert_eq!(js["paper"]["rve"], "A");
+    assert_eq!(js["paper"]["contacts"].as_u64(), Some(1140));
+    assert_eq!(js["paper"]["yield_eps1_pct"].as_f64(), Some(1.8));
+    assert_eq!(js["paper"]["debond_peak_eps1_pct"].as_f64(), Some(1.9));
+    assert!(js["paper"]["c_star_mpa"].is_null());
     assert!(md.contains("figures/fig_paper_map_eps_v.png"), "{md}");
     // Regenerate: identical bytes.
     let before: Vec<(PathBuf, Vec<u8>)> = files_under(&f)

@@ -16,7 +16,10 @@
 //! - `clearest_band`, `band_at_paper_strain` (same fields) and
 //!   `paper_strain`; `tilt_drift` (`first_eps1`, `first_tilt_deg`,
 //!   `last_eps1`, `last_tilt_deg`, `min_tilt_deg`, `max_tilt_deg`);
-//!   `clearest_band_family`: the clearest band's family over the run.
+//!   `clearest_band_family`: the clearest band's family over the run;
+//! - `paper`: the paper's row for `table2_case` (Table 2, Table 3 and the
+//!   numbers its text quotes; [`super::paper::PaperCase`], in the paper's
+//!   units: MPa, GPa, degrees, percent), null without one.
 
 use super::Onset;
 use super::analysis::Stages;
@@ -48,6 +51,12 @@ pub fn report_json(run: &RunDir, st: &Stages, on: &Onset, tl: &Timeline) -> Valu
     };
     let opt_band = |r: Option<super::timeline::BandRow>| r.as_ref().map_or(Value::Null, band);
     let p = on.p.map_or(Value::Null, num);
+    let paper = run
+        .case
+        .table2_case
+        .as_deref()
+        .and_then(super::paper::case)
+        .map_or(Value::Null, paper_json);
     json!({
         "case": run.case.name,
         "table2_case": run.case.table2_case,
@@ -79,5 +88,29 @@ pub fn report_json(run: &RunDir, st: &Stages, on: &Onset, tl: &Timeline) -> Valu
         })),
         "paper_strain": tl.paper_eps1.map_or(Value::Null, num),
         "band_at_paper_strain": opt_band(tl.at_paper),
+        "paper": paper,
+    })
+}
+
+/// The paper's numbers of one case, for the campaign's comparison.
+fn paper_json(c: &super::paper::PaperCase) -> Value {
+    let opt = |v: Option<f64>| v.map_or(Value::Null, num);
+    json!({
+        "case": c.case,
+        "sigma3_mpa": num(c.sigma3_mpa),
+        "rve": c.rve,
+        "cohesion_gpa": num(c.cohesion_gpa),
+        "porosity": num(c.porosity),
+        "contacts": c.contacts,
+        "heterogeneity": c.heterogeneity,
+        "band": c.band,
+        "c_star_mpa": opt(c.c_star_mpa),
+        "band_i_tilt_deg": opt(c.band_i),
+        "band_ii_tilt_deg": opt(c.band_ii),
+        "band_to_sigma1_deg": opt(c.to_sigma1),
+        "yield_eps1_pct": opt(c.yield_eps1_pct),
+        "debond_peak_eps1_pct": opt(c.debond_peak_eps1_pct),
+        "band_eps1_pct": opt(c.band_eps1_pct),
+        "map_eps1_pct": c.map_eps1_pct,
     })
 }

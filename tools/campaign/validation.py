@@ -1,0 +1,298 @@
+#!/usr/bin/env python3
+"""docs/validation.md from the campaign's kept results (tools/campaign/run.sh):
+
+    python3 tools/campaign/validation.py [KEEP_DIR] [OUT_MD]
+
+KEEP_DIR (default docs/campaign) holds one folder per case with report.json
+(whose `paper` object is the paper's row for the case), global.csv,
+case.toml and wall.txt, and the isotropic references iso_A/ and iso_B/.
+Every number in the document comes from those files; a case without results
+is listed as not run. Standard library only.
+"""
+import csv
+import json
+import os
+import statistics
+import sys
+import tomllib
+
+KEEP = sys.argv[1] if len(sys.argv) > 1 else "docs/campaign"
+OUT = sys.argv[2] if len(sys.argv) > 2 else "docs/validation.md"
+
+CASES = ["case_I", "case_II", "case_III", "case_IV", "case_V", "case_VI", "case_VII",
+         "case_VIII", "case_IX", "case_X", "case_XI", "case_XII", "case_XIII"]
+
+# Tolerances of the verdicts, and why:
+STRAIN_TOL = 0.2   # % of eps1: two load steps of 0.1 %, the resolution of the runs' outputs
+CSTAR_TOL = 0.10   # relative: the issue's figure for Cases IV-X
+ANGLE_TOL = 8.0    # degrees: the issue's figure for the band angles
+PSTAR_TOL = 0.15   # relative: the issue's figure for P*
+
+# The paper's headline numbers that are not per case (docs/cases.md).
+PAPER_P_STAR_SPECIMEN = 24.5   # MPa, Fig. 9
+PAPER_P_STAR_ENVELOPE_A = 28.3  # MPa, Fig. 12
+PAPER_P_STAR_ENVELOPE_B = 159.4  # MPa, Fig. 15
+
+
+def rows(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+def load(case):
+    d = os.path.join(KEEP, case)
+    if not os.path.isfile(os.path.join(d, "report.json")):
+        return None
+    with open(os.path.join(d, "report.json")) as f:
+        js = json.load(f)
+    g = rows(os.path.join(d, "global.csv"))
+    with open(os.path.join(d, "case.toml"), "rb") as f:
+        toml = tomllib.load(f)
+    wall = ""
+    if os.path.isfile(os.path.join(d, "wall.txt")):
+        wall = open(os.path.join(d, "wall.txt")).read().strip()
+    return js, g, toml, wall
+
+
+def pct(v):
+    return "–" if v is None else f"{100 * v:.1f} %"
+
+
+def mpa(v):
+    return "–" if v is None else f"{v / 1e6:.1f} MPa"
+
+
+def verdict_strain(paper, ours):
+    if paper is None:
+        return "no paper figure"
+    if ours is None:
+        return "**differs**: not found"
+    d = 100 * ours - paper
+    if abs(d) <= STRAIN_TOL + 1e-9:
+        return f"agrees ({d:+.1f} %)"
+    return f"**differs** ({d:+.1f} %)"
+
+
+def verdict_rel(paper, ours, tol):
+    if paper is None:
+        return "no paper figure"
+    if ours is None:
+        return "**differs**: not found"
+    r = ours / paper - 1
+    word = "agrees" if abs(r) <= tol else "**differs**"
+    return f"{word} ({100 * r:+.0f} %, tolerance ±{100 * tol:.0f} %)"
+
+
+def verdict_angle(paper, ours):
+    if paper is None:
+        return "no paper figure"
+    if ours is None:
+        return "**differs**: no band"
+    d = ours - paper
+    word = "agrees" if abs(d) <= ANGLE_TOL else "**differs**"
+    return f"{word} ({d:+.0f}°, tolerance ±{ANGLE_TOL:.0f}°)"
+
+
+def band_name(b):
+    """The pattern a band's angle to sigma1 names (the rule is stated in the
+    document): compaction band near 90 degrees, shear-enhanced compaction
+    band between, compactive shear band near 45 degrees or below."""
+    if b is None:
+        return "no band"
+    a = b["angle_to_sigma1_deg"]
+    if a >= 75:
+        kind = "compaction band"
+    elif a >= 50:
+        kind = "shear-enhanced compaction band"
+    else:
+        kind = "compactive shear band"
+    return f"{kind} ({b['field']}, {a:.0f}° to σ1)"
+
+
+def equilibrium(g, toml):
+    n_gp = 4 * toml["specimen"]["nx"] * toml["specimen"]["ny"]
+    fr = [float(r["force_ratio"]) for r in g]
+    ev = sum(int(r["cell_evaluations"]) for r in g) / n_gp / len(g)
+    bad = sum(1 for r in g if int(r.get("unconverged", 0) or 0) > 0)
+    holds = sum(int(r.get("holds", 0) or 0) for r in g)
+    return (f"{len(g)} steps, ‖R‖/‖f‖ median {statistics.median(fr):.1e}, largest "
+            f"{max(fr):.1e}; {bad} accepted out of balance; {ev:.1f} cell evaluations "
+            f"per Gauss point per step; {holds} holds"), max(fr) <= 1e-2 and bad == 0
+
+
+def case_section(case, data, out):
+    out.append(f"### {case.replace('_', ' ').replace('case', 'Case')}\n")
+    if data is None:
+        out.append("Not run yet (`tools/campaign/run.sh RUNS " + case + "`).\n")
+        return None
+    js, g, toml, wall = data
+    p = js.get("paper") or {}
+    st = js["stages"]
+    out.append(f"σ3 = {toml['loading']['confining_pressure'] / 1e6:g} MPa, cell "
+               f"`{os.path.basename(toml['cell']['packing'])}`, "
+               f"{toml['specimen']['nx']} × {toml['specimen']['ny']} Q8, to ε1 = "
+               f"{100 * float(g[-1]['eps1']):.1f} %. {wall}\n")
+    eq, ok = equilibrium(g, toml)
+    out.append("| quantity | paper | fe2dem | verdict |")
+    out.append("|---|---|---|---|")
+    out.append(f"| equilibrium | every step ≤ 1e-2 (our standard) | {eq} | "
+               f"{'in balance' if ok else '**not in balance**'} |")
+    por = float(g[0]["porosity"])
+    pp = p.get("porosity")
+    out.append(f"| initial porosity | {'–' if pp is None else f'{pp:.3f}'} | {por:.3f} | "
+               + ("–" if pp is None else
+                  ("agrees" if abs(por - pp) <= 0.005 else "**differs**")
+                  + f" ({por - pp:+.3f}, tolerance ±0.005)") + " |")
+    out.append(f"| yield (first peak) ε1 | {p.get('yield_eps1_pct') or '–'} % | "
+               f"{pct(st['yield_strain'])}, q = {mpa(st['yield_q'])} | "
+               f"{verdict_strain(p.get('yield_eps1_pct'), st['yield_strain'])} |")
+    out.append(f"| debonding peak ε1 | {p.get('debond_peak_eps1_pct') or '–'} % | "
+               f"{pct(st['n_peak_strain'])} (N = {'–' if st['n_peak'] is None else int(st['n_peak'])}) | "
+               f"{verdict_strain(p.get('debond_peak_eps1_pct'), st['n_peak_strain'])} |")
+    if case == "case_I":
+        sp = st["second_peak_strain"]
+        out.append(f"| second peak, then softening (stage IV) | yes, by 6 % | "
+                   f"{'at ' + pct(sp) if sp else 'not found'} | "
+                   f"{'agrees' if sp else '**differs**: not reached'} |")
+    c = js.get("c_star")
+    out.append(f"| C* | {str(p.get('c_star_mpa')) + ' MPa' if p.get('c_star_mpa') else '–'} | "
+               f"{mpa(c)} ({js.get('onset_rule', '')}) | "
+               f"{verdict_rel(p.get('c_star_mpa'), None if c is None else c / 1e6, CSTAR_TOL)} |")
+    cb = js.get("clearest_band")
+    out.append(f"| band pattern | {p.get('band', '–')} | clearest: {band_name(cb)}"
+               + (f", strength {cb['strength']:.2f} at ε1 = {pct(cb['eps1'])}" if cb else "")
+               + " | compare by eye: the naming rule is below |")
+    ref = js.get("band_at_paper_strain") or cb
+    if p.get("band_to_sigma1_deg") is not None:
+        a = ref["angle_to_sigma1_deg"] if ref else None
+        at = f" at ε1 = {pct(ref['eps1'])}" if ref else ""
+        out.append(f"| band angle to σ1 | {p['band_to_sigma1_deg']:.0f}° at "
+                   f"{p.get('band_eps1_pct') or '–'} % | "
+                   f"{'–' if a is None else f'{a:.0f}°'}{at} | "
+                   f"{verdict_angle(p['band_to_sigma1_deg'], a)} |")
+    for key, label in (("band_i_tilt_deg", "band I tilt"), ("band_ii_tilt_deg", "band II tilt")):
+        if p.get(key) is not None:
+            t = None
+            if js.get("bands"):
+                # The detected band whose tilt is nearest the paper's, of the
+                # same sign (bands I and II of Table 3 are the two families).
+                same = [b for b in js["bands"] if (b["tilt_deg"] >= 0) == (p[key] >= 0)]
+                if same:
+                    best = max(same, key=lambda b: b["strength"])
+                    t = best["tilt_deg"]
+            out.append(f"| {label} (Table 3) | {p[key]:.0f}° | "
+                       f"{'–' if t is None else f'{t:.0f}° (the strongest band of that sign)'} | "
+                       f"{verdict_angle(p[key], t)} |")
+    d = js.get("tilt_drift")
+    if d:
+        out.append(f"| band tilt over the run | – | {d['first_tilt_deg']:.0f}° at "
+                   f"{pct(d['first_eps1'])} → {d['last_tilt_deg']:.0f}° at {pct(d['last_eps1'])} "
+                   f"(range {d['min_tilt_deg']:.0f}° … {d['max_tilt_deg']:.0f}°) | – |")
+    out.append("")
+    fig = os.path.join(KEEP, case, "fig06_q_N.png")
+    if os.path.isfile(fig):
+        out.append(f"![{case}: q and N against ε1](campaign/{case}/fig06_q_N.png)\n")
+    return js
+
+
+def envelope(points):
+    """Least-squares line q = a + b p through the C* points; P* where q = 0."""
+    if len(points) < 2:
+        return None
+    mp = statistics.mean(p for p, _ in points)
+    mq = statistics.mean(q for _, q in points)
+    sxx = sum((p - mp) ** 2 for p, _ in points)
+    if sxx == 0:
+        return None
+    b = sum((p - mp) * (q - mq) for p, q in points) / sxx
+    a = mq - b * mp
+    return -a / b if b != 0 else None
+
+
+def main():
+    out = ["# Validation: fe2dem beside the paper, case by case", "",
+           "Generated by `python3 tools/campaign/validation.py` from the results that",
+           "`tools/campaign/run.sh RUNS_DIR` keeps in `docs/campaign/` (each case's",
+           "`report.json`, `global.csv`, `case.toml`, run time). Do not edit by hand:",
+           "rerun the campaign (or one case of it) and regenerate.", "",
+           "## How the runs are made", "",
+           "- Cases: `cases/CASE.toml` as shipped, with the type-A cell replaced by the",
+           "  calibrated seed-2 cell brought to the case's σ3 (`cases/README.md`,",
+           "  \"Calibrated cells\"); type B (Cases XI–XIII) uses the shipped, uncalibrated",
+           "  cells. Newton: the shipped defaults (`docs/model.md`), every step tested on",
+           "  the force residual ‖R‖/‖f‖ ≤ 1e-2, nothing accepted out of balance.",
+           "- C*: the report's departure rule (`docs/model.md`, \"C* and P*\") against the",
+           "  single-cell isotropic curve of the case's cell type, from 1 MPa (type A) or",
+           "  10 MPa (type B), kept in `docs/campaign/iso_A/` and `iso_B/`.",
+           f"- Verdicts: strains agree within ±{STRAIN_TOL} % (two load steps), C* within "
+           f"±{100 * CSTAR_TOL:.0f} %, angles within ±{ANGLE_TOL:.0f}°, P* within "
+           f"±{100 * PSTAR_TOL:.0f} %.",
+           "- Band names from the clearest band's angle to σ1: ≥ 75° a compaction band,",
+           "  50–75° a shear-enhanced compaction band, below 50° a compactive shear band.",
+           "- One seed (the cases' heterogeneity seed and cell seed 2): no scatter over",
+           "  seeds is measured here.", ""]
+    summary = ["## Summary", "", "| case | σ3 (MPa) | paper's band | fe2dem's clearest band | C* paper | C* fe2dem | in balance |",
+               "|---|---|---|---|---|---|---|"]
+    sections = ["## Case by case", ""]
+    cstar_points = []
+    for case in CASES:
+        data = load(case)
+        js = case_section(case, data, sections)
+        if data is None:
+            summary.append(f"| {case[5:]} | – | – | not run yet | – | – | – |")
+            continue
+        js, g, toml, _ = data
+        p = js.get("paper") or {}
+        _, ok = equilibrium(g, toml)
+        c = js.get("c_star")
+        summary.append(f"| {case[5:]} | {toml['loading']['confining_pressure'] / 1e6:g} | "
+                       f"{p.get('band', '–')} | {band_name(js.get('clearest_band'))} | "
+                       f"{p.get('c_star_mpa') or '–'} | {mpa(c)} | {'yes' if ok else '**no**'} |")
+        # The envelope's points (Fig. 12): C* as (p, q) of the type-A cases
+        # with weak points (IV-X).
+        if case in ("case_IV", "case_V", "case_VI", "case_VII", "case_VIII", "case_IX", "case_X") and c:
+            s3 = toml["loading"]["confining_pressure"]
+            cstar_points.append((c, 2 * (c - s3)))
+    out += summary + [""]
+    out += ["## P* and the envelope", "", "| quantity | paper | fe2dem | verdict |", "|---|---|---|---|"]
+    for ref, label in (("iso_A", "type-A single cell, isotropic knee (1 MPa start)"),
+                       ("iso_B", "type-B single cell, isotropic knee (10 MPa start)")):
+        f = os.path.join(KEEP, ref, "p_star.txt")
+        ours = open(f).read().split(":")[-1].strip() if os.path.isfile(f) else None
+        paper = PAPER_P_STAR_ENVELOPE_A if ref == "iso_A" else PAPER_P_STAR_ENVELOPE_B
+        v = None if ours in (None, "none") else float(ours) / 1e6
+        out.append(f"| {label} | {paper} MPa (the envelope's P*; no single-cell figure) | "
+                   f"{'–' if v is None else f'{v:.1f} MPa'} | {verdict_rel(paper, v, PSTAR_TOL)} |")
+    hyd = load("hydrostatic")
+    if hyd:
+        v = hyd[0].get("p_star")
+        out.append(f"| hydrostatic specimen P* (Fig. 9) | {PAPER_P_STAR_SPECIMEN} MPa | {mpa(v)} | "
+                   f"{verdict_rel(PAPER_P_STAR_SPECIMEN, None if v is None else v / 1e6, PSTAR_TOL)} |")
+    else:
+        out.append(f"| hydrostatic specimen P* (Fig. 9) | {PAPER_P_STAR_SPECIMEN} MPa | not run yet | – |")
+    e = envelope(cstar_points)
+    out.append(f"| envelope P* (Fig. 12, linear fit of the C* of IV–X) | {PAPER_P_STAR_ENVELOPE_A} MPa | "
+               + (f"{e / 1e6:.1f} MPa from {len(cstar_points)} points" if e else
+                  f"– ({len(cstar_points)} C* points; two are needed)")
+               + f" | {verdict_rel(PAPER_P_STAR_ENVELOPE_A, None if e is None else e / 1e6, PSTAR_TOL)} |")
+    out.append("")
+    m = load("case_I_28x28")
+    out += ["## Mesh study (Fig. 23)", ""]
+    if m and load("case_I"):
+        a, b = load("case_I")[0], m[0]
+        wa = (a.get("clearest_band") or {}).get("width")
+        wb = (b.get("clearest_band") or {}).get("width")
+        out += ["| quantity | 14 × 14 | 28 × 28 | verdict |", "|---|---|---|---|",
+                f"| yield ε1 | {pct(a['stages']['yield_strain'])} | {pct(b['stages']['yield_strain'])} | – |",
+                f"| clearest band width | {wa if wa is None else f'{1e3 * wa:.1f} mm'} | "
+                f"{wb if wb is None else f'{1e3 * wb:.1f} mm'} | a width set by the element size halves with it |", ""]
+    else:
+        out += ["Not run yet (needs `case_I` and `case_I_28x28`).", ""]
+    out += sections
+    with open(OUT, "w") as f:
+        f.write("\n".join(out) + "\n")
+    print(f"{OUT} written")
+
+
+if __name__ == "__main__":
+    main()
