@@ -1,18 +1,24 @@
 #!/bin/bash
 # The validation campaign (issue 14, docs/validation.md): runs the paper's
-# cases with the calibrated type-A cells and the shipped Newton defaults,
-# writes each run's report, and keeps the small results in docs/campaign/CASE/
-# (report.json, report.md, global.csv, the q-eps1 figure), which
-# tools/campaign/validation.py turns into docs/validation.md.
+# cases with the shipped Newton defaults, writes each run's report, and keeps
+# the small results in KEEP/CASE/ (report.json, report.md, global.csv,
+# case.toml, the q-N figure, the run time), which tools/campaign/validation.py
+# turns into docs/validation.md.
 #
 #   tools/campaign/run.sh RUNS_DIR [CASE ...]     (default: every case, below)
 #
 # Run from the repository root after `cargo build --release`. A case whose
 # run folder exists is resumed (a killed campaign picks up where it stopped);
 # a finished one is only re-reported. THREADS="--threads N" sets the threads.
-# The case files are cases/CASE.toml with the type-A packing replaced by its
-# calibrated counterpart (cases/README.md, "Calibrated cells"); the type-B
-# cells are not calibrated yet and are used as shipped.
+#
+# CELLS=shipped (the default) runs cases/CASE.toml as they are.
+# CELLS=calibrated swaps each type-A packing for its calibrated counterpart
+# (cases/README.md, "Calibrated cells": the seed-2 cell brought to the case's
+# sigma3) and keeps the results in docs/campaign/calibrated/ instead. The
+# shipped cells are the default because the calibrated ones, made to match
+# the isotropic P*, are far stronger in drained biaxial loading than YADE's
+# own cell of the paper's recipe and show no C* (docs/validation.md, "Which
+# cells").
 set -euo pipefail
 F=${FE2DEM:-target/release/fe2dem}
 RUNS=${1:?usage: tools/campaign/run.sh RUNS_DIR [CASE ...]}
@@ -21,32 +27,42 @@ CASES=("$@")
 [ ${#CASES[@]} -gt 0 ] || CASES=(case_I case_II case_III case_IV case_V case_VI case_VII
   case_VIII case_IX case_X case_XI case_XII case_XIII hydrostatic case_I_28x28)
 ROOT=$(pwd)
-mkdir -p "$RUNS" docs/campaign
+CELLS=${CELLS:-shipped}
+case $CELLS in
+  shipped) KEEP=docs/campaign; ISO_A=A_1MPa.pack ;;
+  calibrated) KEEP=docs/campaign/calibrated; ISO_A=A_1MPa_cal.pack ;;
+  *) echo "CELLS must be shipped or calibrated, found $CELLS" >&2; exit 2 ;;
+esac
+mkdir -p "$RUNS" "$KEEP"
 # The hydrostatic references for C* (docs/model.md, "C* and P*"): the
 # single-cell isotropic curve of each cell type, from a pressure at or below
 # every sigma3 of that type (type A from 1 MPa, type B from 10 MPa) to past
 # its knee. A few seconds each; kept beside the results.
-for ref in "iso_A A_1MPa_cal.pack 40e6 78" "iso_B B_10MPa.pack 150e6 70"; do
+for ref in "iso_A $ISO_A 40e6 78" "iso_B B_10MPa.pack 150e6 70"; do
   set -- $ref
-  if [ ! -f "docs/campaign/$1/curve.csv" ]; then
-    mkdir -p "docs/campaign/$1"
+  if [ ! -f "$KEEP/$1/curve.csv" ]; then
+    mkdir -p "$KEEP/$1"
     "$F" rve test isotropic --packing "cases/cells/$2" --p-max "$3" --increments "$4" \
       --out "$RUNS/$1" > "$RUNS/$1.log" 2>&1
-    cp "$RUNS/$1/curve.csv" "docs/campaign/$1/"
-    tail -1 "$RUNS/$1.log" > "docs/campaign/$1/p_star.txt"
+    cp "$RUNS/$1/curve.csv" "$KEEP/$1/"
+    tail -1 "$RUNS/$1.log" > "$KEEP/$1/p_star.txt"
   fi
 done
 for c in "${CASES[@]}"; do
   src="cases/$c.toml"
   [ -f "$src" ] || { echo "no case file $src" >&2; exit 2; }
   toml="$RUNS/$c.toml"
-  # The calibrated cell of each type-A pressure: A_10MPa.pack -> the seed-2
-  # cell (the one of the five that meets every Table 2 figure), A_<p>MPa.pack
-  # -> A_<p>MPa_cal.pack (the seed-2 cell brought to p). Paths made absolute.
-  sed -E -e "s#^packing = \"cells/A_10MPa.pack\"#packing = \"$ROOT/cases/cells/A_10MPa_cal_s2.pack\"#" \
-         -e "s#^packing = \"cells/A_([0-9.]+)MPa.pack\"#packing = \"$ROOT/cases/cells/A_\1MPa_cal.pack\"#" \
-         -e "s#^packing = \"cells/(B_[0-9.]+MPa.pack)\"#packing = \"$ROOT/cases/cells/\1\"#" \
-         "$src" > "$toml"
+  # Paths made absolute; with CELLS=calibrated, A_10MPa.pack -> the seed-2
+  # cell (the one of the five that meets every Table 2 figure) and
+  # A_<p>MPa.pack -> A_<p>MPa_cal.pack (the seed-2 cell brought to p).
+  if [ "$CELLS" = calibrated ]; then
+    sed -E -e "s#^packing = \"cells/A_10MPa.pack\"#packing = \"$ROOT/cases/cells/A_10MPa_cal_s2.pack\"#" \
+           -e "s#^packing = \"cells/A_([0-9.]+)MPa.pack\"#packing = \"$ROOT/cases/cells/A_\1MPa_cal.pack\"#" \
+           -e "s#^packing = \"cells/(B_[0-9.]+MPa.pack)\"#packing = \"$ROOT/cases/cells/\1\"#" \
+           "$src" > "$toml"
+  else
+    sed -E -e "s#^packing = \"cells/#packing = \"$ROOT/cases/cells/#" "$src" > "$toml"
+  fi
   grep -q "^packing = \"/" "$toml" || { echo "$src: packing line not rewritten" >&2; exit 2; }
   out="$RUNS/$c"
   if [ -f "$out/run.log" ]; then resume=--resume; else resume=; fi
@@ -56,11 +72,11 @@ for c in "${CASES[@]}"; do
   tail -1 "$RUNS/$c.log"
   hyd=
   case $(grep -m1 '^packing' "$toml") in
-    *"/B_"*) hyd="--hydrostatic docs/campaign/iso_B/curve.csv" ;;
-    *) [ "$c" = hydrostatic ] || hyd="--hydrostatic docs/campaign/iso_A/curve.csv" ;;
+    *"/B_"*) hyd="--hydrostatic $KEEP/iso_B/curve.csv" ;;
+    *) [ "$c" = hydrostatic ] || hyd="--hydrostatic $KEEP/iso_A/curve.csv" ;;
   esac
   "$F" report "$out" $hyd > "$RUNS/$c.report.log" 2>&1 || { echo "$c: report failed"; continue; }
-  keep="docs/campaign/$c"
+  keep="$KEEP/$c"
   mkdir -p "$keep"
   cp "$out/report.json" "$out/report.md" "$out/global.csv" "$out/case.toml" "$keep/"
   cp "$out/figures/fig06_q_N.png" "$keep/" 2>/dev/null || true
