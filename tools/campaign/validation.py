@@ -12,6 +12,7 @@ is listed as not run. Standard library only.
 import csv
 import json
 import os
+import re
 import statistics
 import sys
 import tomllib
@@ -109,6 +110,47 @@ def band_name(b):
     return f"{kind} ({b['field']}, {a:.0f}° to σ1)"
 
 
+def kind_of(b):
+    """The kind alone, from a band's angle to sigma1 (the rule of band_name)."""
+    a = b["angle_to_sigma1_deg"]
+    return "CB" if a >= 75 else ("SECB" if a >= 50 else "CSB")
+
+
+def paper_kinds(text):
+    """The kinds the paper's Table 2 names in its last column."""
+    t = text.lower().replace("shear-enhanced cb", "secb").replace("compactive shear band", "csb")
+    words = set(re.findall(r"[a-z]+", t))
+    kinds = set()
+    if words & {"secb", "scb"}:
+        kinds.add("SECB")
+    if "csb" in words:
+        kinds.add("CSB")
+    if words & {"cb", "front"}:
+        kinds.add("CB")
+    return kinds
+
+
+def pattern_verdict(p, js):
+    """Does the clearest band's kind match the paper's? For the paper's cross
+    bands, both tilt signs must be among the bands at least half as strong as
+    the strongest."""
+    cb = js.get("clearest_band")
+    want = paper_kinds(p.get("band", ""))
+    if not want:
+        return "no paper figure"
+    if cb is None:
+        return "**differs**: no band found"
+    ours = kind_of(cb)
+    ok = ours in want
+    if "cross" in p.get("band", ""):
+        strong = [b for b in js.get("bands", []) if b["strength"] >= 0.5 * cb["strength"]]
+        signs = {b["tilt_deg"] >= 0 for b in strong}
+        cross = len(signs) == 2
+        return (("agrees" if ok and cross else "**differs**")
+                + f" (clearest {ours}; {'both' if cross else 'one'} tilt sign(s) among the strong bands)")
+    return ("agrees" if ok else "**differs**") + f" (clearest {ours}, paper {'/'.join(sorted(want))})"
+
+
 def equilibrium(g, toml):
     n_gp = 4 * toml["specimen"]["nx"] * toml["specimen"]["ny"]
     fr = [float(r["force_ratio"]) for r in g]
@@ -161,7 +203,7 @@ def case_section(case, data, out):
     cb = js.get("clearest_band")
     out.append(f"| band pattern | {p.get('band', '–')} | clearest: {band_name(cb)}"
                + (f", strength {cb['strength']:.2f} at ε1 = {pct(cb['eps1'])}" if cb else "")
-               + " | compare by eye: the naming rule is below |")
+               + f" | {pattern_verdict(p, js)} |")
     ref = js.get("band_at_paper_strain") or cb
     if p.get("band_to_sigma1_deg") is not None:
         a = ref["angle_to_sigma1_deg"] if ref else None
@@ -265,8 +307,11 @@ def main():
            f"- Verdicts: strains agree within ±{STRAIN_TOL} % (two load steps), C* within "
            f"±{100 * CSTAR_TOL:.0f} %, angles within ±{ANGLE_TOL:.0f}°, P* within "
            f"±{100 * PSTAR_TOL:.0f} %.",
-           "- Band names from the clearest band's angle to σ1: ≥ 75° a compaction band,",
-           "  50–75° a shear-enhanced compaction band, below 50° a compactive shear band.",
+           "- Band names from the clearest band's angle to σ1: ≥ 75° a compaction band",
+           "  (CB; the paper's compaction fronts count as CB), 50–75° a shear-enhanced",
+           "  compaction band (SECB), below 50° a compactive shear band (CSB). The paper's",
+           "  cross bands also need both tilt signs among the bands at least half as",
+           "  strong as the clearest.",
            "- One seed (the cases' heterogeneity seed and cell seed 2): no scatter over",
            "  seeds is measured here.", ""]
     summary = ["## Summary", "", "| case | σ3 (MPa) | paper's band | fe2dem's clearest band | C* paper | C* fe2dem | in balance |",
