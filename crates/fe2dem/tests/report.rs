@@ -398,6 +398,38 @@ fn every_figure_of_a_tiny_run_and_identical_regeneration() {
     assert_eq!(js["paper"]["debond_peak_eps1_pct"].as_f64(), Some(1.9));
     assert!(js["paper"]["c_star_mpa"].is_null());
     assert!(md.contains("figures/fig_paper_map_eps_v.png"), "{md}");
+    // The smoothed maps beside the patch ones: PNG only, same size, linked
+    // right after their patch map.
+    let smooth: Vec<String> = ["eps_v", "eps_q", "N", "theta"]
+        .iter()
+        .map(|q| format!("fig07_map_{q}"))
+        .chain(
+            ["eps_v", "eps_q", "N"]
+                .iter()
+                .map(|q| format!("fig_paper_map_{q}")),
+        )
+        .collect();
+    for name in &smooth {
+        let png = f.join(format!("{name}_smooth.png"));
+        let (w, h) = png_size(&png);
+        assert_eq!(h, 470, "{name}_smooth");
+        assert_eq!(png_size(&f.join(format!("{name}.png"))), (w, h), "{name}");
+        assert!(
+            std::fs::metadata(&png).unwrap().len() > 5_000,
+            "{name}_smooth nearly empty"
+        );
+        assert!(!f.join(format!("{name}_smooth.svg")).exists());
+        let patch = md.find(&format!("(figures/{name}.png)")).unwrap();
+        let sm = md
+            .find(&format!("(figures/{name}_smooth.png)"))
+            .unwrap_or_else(|| panic!("{name}_smooth not embedded"));
+        assert!(
+            sm > patch && !md[patch + name.len() + 14..sm].contains(".png)"),
+            "{name}: the smoothed map right after its patch map"
+        );
+    }
+    assert!(md.contains("**Smoothed maps**"), "{md}");
+    assert!(!md.contains("smoothed map of"), "{md}");
     // Regenerate: identical bytes.
     let before: Vec<(PathBuf, Vec<u8>)> = files_under(&f)
         .into_iter()

@@ -3,6 +3,7 @@
 use super::analysis::Stages;
 use super::bands::Band;
 use super::reader::{GaussField, RunDir, Table};
+use super::smooth::{self, NodalMesh};
 use crate::output::plot::{self, Chart, ColorMap, ContourMap, MapPanel, Marker, Panel, Series};
 use anyhow::Context;
 use std::path::{Path, PathBuf};
@@ -246,7 +247,8 @@ pub fn limits(q: &Quantity, values: &[Vec<f64>]) -> (f64, f64) {
 }
 
 /// A contour-map series of one quantity over several (run label, field,
-/// ε1) panels, with marked Gauss points and band lines.
+/// ε1) panels, with marked Gauss points and band lines: each Gauss point's
+/// value on its sub-cell (PNG and SVG).
 pub fn fig_maps(
     dir: &Path,
     name: &str,
@@ -255,34 +257,69 @@ pub fn fig_maps(
     marks: &[(u32, String)],
     lines: &[Vec<([f64; 2], [f64; 2])>],
 ) -> anyhow::Result<Vec<PathBuf>> {
+    let m = map_series(q, fields, marks, lines, None)?;
+    both(dir, name, |p| plot::contour_map(p, &m))
+}
+
+/// [`fig_maps`] smoothed: nodal values interpolated over
+/// [`smooth::SUBDIVISIONS`]² sub-quads per element ([`smooth`]), the colour
+/// bar's limits those of the Gauss values (the patch map's). PNG only: an
+/// SVG of every sub-quad would be several times the patch map's.
+pub fn fig_maps_smooth(
+    dir: &Path,
+    name: &str,
+    q: &Quantity,
+    fields: &[(String, &GaussField)],
+    marks: &[(u32, String)],
+    lines: &[Vec<([f64; 2], [f64; 2])>],
+) -> anyhow::Result<Vec<PathBuf>> {
+    let m = map_series(q, fields, marks, lines, Some(smooth::SUBDIVISIONS))?;
+    let p = dir.join(format!("{name}.png"));
+    plot::contour_map(&p, &m)?;
+    Ok(vec![p])
+}
+
+/// The panels of a map series: Gauss sub-cells (`smooth` None) or `k` × `k`
+/// smoothed sub-quads per element (`Some(k)`).
+fn map_series(
+    q: &Quantity,
+    fields: &[(String, &GaussField)],
+    marks: &[(u32, String)],
+    lines: &[Vec<([f64; 2], [f64; 2])>],
+    smooth: Option<usize>,
+) -> anyhow::Result<ContourMap> {
     let mut values = Vec::new();
     for (_, f) in fields {
         values.push(f.values(q.column)?);
     }
     let lim = limits(q, &values);
-    let panels: Vec<MapPanel> = fields
-        .iter()
-        .zip(values)
-        .enumerate()
-        .map(|(k, ((title, f), v))| MapPanel {
+    let mut panels = Vec::with_capacity(fields.len());
+    for (k, ((title, f), v)) in fields.iter().zip(values).enumerate() {
+        let (polys, values) = match smooth {
+            None => (f.cells.clone(), v),
+            Some(n) => NodalMesh::of(f)?.smooth_cells(&v, n),
+        };
+        panels.push(MapPanel {
             title: title.clone(),
-            polys: f.cells.clone(),
-            values: v,
+            polys,
+            values,
             lines: lines.get(k).cloned().unwrap_or_default(),
             marks: marks
                 .iter()
                 .filter_map(|(g, l)| f.row_of(*g).map(|r| (f.points[r], l.clone())))
                 .collect(),
-        })
-        .collect();
-    let m = ContourMap {
-        title: q.title.to_string(),
+        });
+    }
+    Ok(ContourMap {
+        title: match smooth {
+            None => q.title.to_string(),
+            Some(_) => format!("{}, smoothed (nodal values)", q.title),
+        },
         label: q.label.to_string(),
         limits: lim,
         cmap: q.cmap,
         panels,
-    };
-    both(dir, name, |p| plot::contour_map(p, &m))
+    })
 }
 
 /// A Gauss point's history with its label.

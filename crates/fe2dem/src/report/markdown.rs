@@ -376,6 +376,13 @@ start) by more than max(5e-4, 25 % of the latter) to the end of the run. Without
 rule: φ0 − φ fitted by a straight line in p over the points with p below p0 + 25 % of the range, \
 C\\* the first p where φ0 − φ exceeds the line by more than 10 % of its rise and by 1e-4, for \
 three points in a row.\n\
+- **Smoothed maps** (`*_smooth.png`): each element's Gauss values are fitted by a bilinear \
+function of (ξ, η) (for the 2 × 2 rule the one through the four values) and extrapolated to its \
+corner nodes; a node's value is the mean over the elements sharing it (mid-side nodes: the \
+mean of their two corners); each element is drawn as 6 × 6 sub-quads, each with the bilinear \
+interpolant of the nodal values at its centre, on the deformed Q8 map. The colour bar is the \
+patch map's; extrapolated values beyond it are clamped. The mesh is read from the Gauss file \
+(`element` column, the shared sub-cell corners).\n\
 - **Bands over the run**: the detector below at every output step on ε_q and ε_v; the clearest \
 band is the detection of largest strength; its family is, at each step, the band of the same \
 field within 15° of its tilt; the band at the paper's strain is the strongest band of the output \

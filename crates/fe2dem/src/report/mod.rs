@@ -5,7 +5,9 @@
 //! - `fig06_q_N`: q–ε1 above N–ε1 with the stages marked ([`analysis`]);
 //! - `fig07_map_*`: contour maps of ε_v, ε_q, N and θ̄ on the deformed mesh
 //!   at up to four strains (the stage points, then evenly spaced), one fixed
-//!   colour bar per series;
+//!   colour bar per series, each Gauss point's value on its sub-cell;
+//!   `fig07_map_*_smooth` (PNG only): the same maps smoothed, nodal values
+//!   interpolated over each element ([`smooth`]), same colour bars;
 //! - `fig09_p_porosity`: p versus porosity reduction, C* (P* for a
 //!   hydrostatic run) marked;
 //! - bands at every output step ([`timeline`]): the clearest band, its
@@ -13,7 +15,8 @@
 //!   `bands_eps_q`, `bands_eps_v`: the field of the clearest band's step with
 //!   the detected band axes ([`bands`]), their tilts (Table 3);
 //! - `fig_paper_*`: the contour maps at the strains of the paper's own
-//!   figures (Figs. 7, 8, 10, 14), where the case is one of Table 2;
+//!   figures (Figs. 7, 8, 10, 14), where the case is one of Table 2, and
+//!   `fig_paper_map_*_smooth` (PNG only), smoothed;
 //! - `report.json` beside `report.md` ([`json`]): stages, P*, C*, every
 //!   band detected and the clearest one;
 //! - `fig17_gamma_eps_v`, `fig18_paths`, `fig19_fabric_debond`: histories of
@@ -37,6 +40,7 @@ mod onset;
 pub mod paper;
 pub mod reader;
 mod sections;
+pub mod smooth;
 pub mod timeline;
 
 pub use compare::compare;

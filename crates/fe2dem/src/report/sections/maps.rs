@@ -114,10 +114,26 @@ pub(in crate::report) fn maps(w: &mut Writer, steps: &[u32], marks: &[(u32, Stri
                 }
                 Err(e) => missing.push(format!("map of {}: {e:#}", q.column)),
             }
+            match figures::fig_maps_smooth(
+                fig_dir,
+                &format!("fig07_{}_smooth", q.file),
+                q,
+                &titled,
+                marks,
+                &[],
+            ) {
+                Ok(f) => {
+                    embed(md, run_dir, &f, &format!("{}, smoothed", q.title));
+                    sum.figures.extend(f);
+                }
+                Err(e) => missing.push(format!("smoothed map of {}: {e:#}", q.column)),
+            }
         }
         let _ = writeln!(
             md,
-            "Colour bars are fixed across each series; crosses: the Gauss points with histories.\n"
+            "Colour bars are fixed across each series; crosses: the Gauss points with histories. \
+             Each map is drawn twice: each Gauss point's value on its quarter of the element, and \
+             smoothed (nodal values interpolated over each element, same colour bar; see Methods).\n"
         );
     }
 }
@@ -186,6 +202,27 @@ pub(in crate::report) fn paper_maps(
                         sum.figures.extend(f);
                     }
                     Err(e) => missing.push(format!("paper-strain map of {}: {e:#}", q.column)),
+                }
+                match figures::fig_maps_smooth(
+                    fig_dir,
+                    &format!("fig_paper_{}_smooth", q.file),
+                    q,
+                    &titled,
+                    marks,
+                    &[],
+                ) {
+                    Ok(f) => {
+                        embed(
+                            md,
+                            run_dir,
+                            &f,
+                            &format!("{} at the paper's strains, smoothed", q.title),
+                        );
+                        sum.figures.extend(f);
+                    }
+                    Err(e) => {
+                        missing.push(format!("smoothed paper-strain map of {}: {e:#}", q.column))
+                    }
                 }
             }
         }
