@@ -46,7 +46,7 @@ pub enum Command {
         threads: Option<usize>,
         /// Continue a killed or failed run from its last checkpoint (only
         /// [newton], [output] except history_points, loading.axial_strain,
-        /// name and description may have changed).
+        /// loading.final_strain, name and description may have changed).
         #[arg(long, conflicts_with = "overwrite")]
         resume: bool,
         /// Clear the output folder first; only a folder that holds an

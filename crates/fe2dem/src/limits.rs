@@ -16,8 +16,10 @@
 //!
 //! Work estimate (a lower bound: one Newton iteration per load step, no
 //! cuts): n_gauss × disks per cell × load steps × DEM steps per evaluation,
-//! with max(⌊steps_per_strain · Δε1⌋, 2) DEM steps per evaluation (biaxial)
-//! or 2 (hydrostatic, whose strain per step is not known beforehand).
+//! with max(⌊steps_per_strain · Δε⌋, 2) DEM steps per evaluation, Δε the
+//! strain per step (biaxial, and hydrostatic under strain control, whose
+//! gradient per step is Δε on each axis), or 2 (a hydrostatic pressure
+//! ramp, whose strain per step is not known beforehand).
 
 use crate::case::{Case, LoadingKind};
 use dem::Rve;
@@ -74,9 +76,10 @@ pub fn estimate(case: &Case, cell: Option<&Rve>) -> Estimate {
         }
         None => (0.0, 0.0, 0.0),
     };
-    let per_eval = match case.loading.kind {
-        LoadingKind::Biaxial => (spe * case.loading.strain_per_step).floor().max(2.0),
-        LoadingKind::Hydrostatic => 2.0,
+    let per_eval = if case.loading.kind == LoadingKind::Hydrostatic && !case.hydrostatic_strain() {
+        2.0
+    } else {
+        (spe * case.loading.strain_per_step).floor().max(2.0)
     };
     let load_steps = load_steps_f64(case);
     Estimate {
@@ -90,11 +93,14 @@ pub fn estimate(case: &Case, cell: Option<&Rve>) -> Estimate {
 
 /// Load steps as a real number (no overflow for absurd inputs).
 pub fn load_steps_f64(case: &Case) -> f64 {
-    match case.loading.kind {
-        LoadingKind::Hydrostatic => case.loading.steps.max(1) as f64,
-        LoadingKind::Biaxial => (case.loading.axial_strain / case.loading.strain_per_step)
-            .round()
-            .max(1.0),
+    let l = &case.loading;
+    let by_strain = |total: f64| (total / l.strain_per_step).round().max(1.0);
+    match l.kind {
+        LoadingKind::Hydrostatic if case.hydrostatic_strain() => {
+            by_strain(l.final_strain.unwrap_or(0.0))
+        }
+        LoadingKind::Hydrostatic => l.steps.max(1) as f64,
+        LoadingKind::Biaxial => by_strain(l.axial_strain),
     }
 }
 

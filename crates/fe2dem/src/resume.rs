@@ -5,18 +5,21 @@
 //! loading so far) must not change. Keys that only steer what comes next
 //! may: the whole `[newton]` table, `[output]` except `history_points`
 //! (the history files so far belong to those points), the final strain
-//! `loading.axial_strain`, `name` and `description`.
+//! `loading.axial_strain` (biaxial) or `loading.final_strain` (hydrostatic
+//! strain control: every step is the same displacement step, so the run
+//! may go further or stop sooner), `name` and `description`.
 
 use crate::case::Case;
 
 /// Keys (dotted; a table name covers all its keys) that may change on resume.
-pub const RESUMABLE_KEYS: [&str; 7] = [
+pub const RESUMABLE_KEYS: [&str; 8] = [
     "newton",
     "output.every",
     "output.checkpoint_every",
     "output.snapshot_every",
     "output.snapshot_points",
     "loading.axial_strain",
+    "loading.final_strain",
     "description",
 ];
 
@@ -69,7 +72,7 @@ pub fn check_resumable(stored: &str, case: &Case, source: &str) -> anyhow::Resul
     if !refused.is_empty() {
         let list: Vec<String> = refused.iter().map(|k| format!("`{k}`")).collect();
         return Err(crate::commands::bad(format!(
-            "--resume: {source} differs from the case the checkpoint was written with in {}; these keys cannot change on resume. Only [newton], [output] (except history_points), loading.axial_strain, name and description may; run the edited case into a new --out instead",
+            "--resume: {source} differs from the case the checkpoint was written with in {}; these keys cannot change on resume. Only [newton], [output] (except history_points), loading.axial_strain, loading.final_strain, name and description may; run the edited case into a new --out instead",
             list.join(", ")
         )));
     }
@@ -106,6 +109,34 @@ packing = "x.pack"
         );
         assert!(changed.contains(&"loading.axial_strain".to_string()));
         assert!(changed.contains(&"output.every".to_string()));
+    }
+
+    #[test]
+    fn final_strain_of_strain_control_may_change_not_the_control() {
+        let hydro = CASE
+            .replace(
+                "kind = \"biaxial\"",
+                "kind = \"hydrostatic\"\ncontrol = \"strain\"",
+            )
+            .replace(
+                "axial_strain = 0.01",
+                "strain_per_step = 1e-3\nfinal_strain = 0.01",
+            );
+        let a = parse(&hydro);
+        let b = parse(&hydro.replace("final_strain = 0.01", "final_strain = 0.02"));
+        assert_eq!(b.steps(), 20);
+        let changed = check_resumable(&a.to_toml(), &b, "c.toml").unwrap();
+        assert_eq!(changed, vec!["loading.final_strain".to_string()]);
+        // Back to the pressure ramp: refused, by name.
+        let c = parse(
+            &hydro
+                .replace("control = \"strain\"", "control = \"pressure\"")
+                .replace("final_strain = 0.01", "final_pressure = 2e6\nsteps = 10"),
+        );
+        let e = check_resumable(&a.to_toml(), &c, "c.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("`loading.control`"), "{e}");
     }
 
     #[test]

@@ -71,7 +71,12 @@ fn reduced(case: &Path) -> String {
         .get("strain_per_step")
         .cloned()
         .unwrap_or(toml::Value::Float(1e-3));
-    if loading.get("kind").and_then(|k| k.as_str()) == Some("hydrostatic") {
+    let hydrostatic = loading.get("kind").and_then(|k| k.as_str()) == Some("hydrostatic");
+    let strain_control = loading.get("control").and_then(|k| k.as_str()) == Some("strain");
+    if hydrostatic && strain_control {
+        // One displacement step of strain_per_step on each axis.
+        loading.insert("final_strain".into(), de);
+    } else if hydrostatic {
         // One step of the pressure ramp, to the ramp's first increment.
         let p0 = loading["confining_pressure"].as_float().unwrap();
         let p1 = loading["final_pressure"].as_float().unwrap();

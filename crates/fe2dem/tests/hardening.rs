@@ -222,6 +222,103 @@ fn hydrostatic_steps_9e18_is_refused() {
     );
 }
 
+/// The keys of hydrostatic strain control (`control`, `final_strain`):
+/// a key that does not apply to the case's loading, an unknown or
+/// impossible value, a run of zero steps or too many: each refused with
+/// exit 2, the key and its line (the `[loading]` line when a needed key is
+/// missing).
+#[test]
+fn hydrostatic_strain_keys_are_refused_naming_the_key_and_line() {
+    let strain = "kind = \"hydrostatic\"\ncontrol = \"strain\"";
+    for (tag, kind, edit, needles) in [
+        (
+            "control_biaxial",
+            "kind = \"biaxial\"\ncontrol = \"strain\"".to_string(),
+            None,
+            vec!["loading.control", "line 9", "hydrostatic"],
+        ),
+        (
+            "control_pressure_biaxial",
+            "kind = \"biaxial\"\ncontrol = \"pressure\"".to_string(),
+            None,
+            vec!["loading.control", "line 9"],
+        ),
+        (
+            "control_unknown",
+            "kind = \"hydrostatic\"\ncontrol = \"force\"\nfinal_strain = 2e-3".to_string(),
+            None,
+            vec!["loading.control", "line 9", "force"],
+        ),
+        (
+            "final_strain_negative",
+            format!("{strain}\nfinal_strain = -0.01"),
+            None,
+            vec!["loading.final_strain", "line 10"],
+        ),
+        (
+            "final_strain_missing",
+            strain.to_string(),
+            None,
+            vec!["loading.final_strain", "line 7"],
+        ),
+        (
+            // Less than one step of 1e-3: zero load steps.
+            "final_strain_zero_steps",
+            format!("{strain}\nfinal_strain = 1e-4"),
+            None,
+            vec!["loading.final_strain", "line 10"],
+        ),
+        (
+            "final_strain_nan",
+            format!("{strain}\nfinal_strain = nan"),
+            None,
+            vec!["loading.final_strain", "line 10"],
+        ),
+        (
+            "strain_steps",
+            format!("{strain}\nfinal_strain = 2e-3\nsteps = 4"),
+            None,
+            vec!["loading.steps", "line 11"],
+        ),
+        (
+            "strain_final_pressure",
+            format!("{strain}\nfinal_strain = 2e-3\nfinal_pressure = 14e6"),
+            None,
+            vec!["loading.final_pressure", "line 11"],
+        ),
+        (
+            "pressure_final_strain",
+            "kind = \"hydrostatic\"\nfinal_pressure = 14e6\nsteps = 2\nfinal_strain = 2e-3"
+                .to_string(),
+            None,
+            vec!["loading.final_strain", "line 11"],
+        ),
+        (
+            "biaxial_final_strain",
+            "kind = \"biaxial\"\nfinal_strain = 0.01".to_string(),
+            None,
+            vec!["loading.final_strain", "line 9"],
+        ),
+        (
+            "strain_negative_step",
+            format!("{strain}\nfinal_strain = 2e-3"),
+            Some(("strain_per_step = 1e-3", "strain_per_step = -1e-3")),
+            vec!["loading.strain_per_step", "line 12"],
+        ),
+        (
+            // 4e5 load steps.
+            "strain_too_many_steps",
+            format!("{strain}\nfinal_strain = 0.4"),
+            Some(("strain_per_step = 1e-3", "strain_per_step = 1e-6")),
+            vec!["loading.strain_per_step", "load steps"],
+        ),
+    ] {
+        let mut edits = vec![("kind = \"biaxial\"", kind.as_str())];
+        edits.extend(edit);
+        refused_edit(tag, &edits, "", &needles);
+    }
+}
+
 /// `nx = ny = 1000` aborted after 8.6 s; now the memory estimate refuses it.
 #[test]
 fn mesh_1000_by_1000_is_refused_by_the_memory_estimate() {

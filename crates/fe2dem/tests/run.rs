@@ -219,6 +219,106 @@ fn hydrostatic_ramp_follows_the_pressure() {
     }
 }
 
+fn global_rows(out: &Path) -> Vec<Vec<f64>> {
+    let g = std::fs::read_to_string(out.join("global.csv")).unwrap();
+    g.lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|t| t.parse().unwrap()).collect())
+        .collect()
+}
+
+/// Hydrostatic strain control on DEM cells: both axes shorten by the
+/// prescribed strain at every step (ε1 = ε3 = kΔε: the top and right edges
+/// are displaced, the bottom and left edges held), the specimen's p rises
+/// from the cells' σ3 and the two reactions stay close (q small against p:
+/// the cells are nearly isotropic, the field is heterogeneous).
+#[test]
+fn hydrostatic_strain_control_shortens_both_axes_equally() {
+    let d = tmpdir("hydro-strain");
+    let case = small_case(&d, 1);
+    let text = std::fs::read_to_string(&case)
+        .unwrap()
+        .replace(
+            "kind = \"biaxial\"",
+            "kind = \"hydrostatic\"\ncontrol = \"strain\"\nfinal_strain = 0.002",
+        )
+        .replace("axial_strain = 0.001\n", "");
+    std::fs::write(&case, text).unwrap();
+    let out = d.join("o");
+    run(&case, &out, &["--threads", "2", "--no-report"]);
+    let rows = global_rows(&out);
+    assert_eq!(rows.len(), 2);
+    let mut p_prev = 10e6;
+    for (k, r) in rows.iter().enumerate() {
+        let eps = 1e-3 * (k + 1) as f64;
+        let (eps1, eps3, eps_v) = (r[1], r[2], r[3]);
+        let (sigma1, sigma3, p, q) = (r[5], r[6], r[7], r[8]);
+        println!(
+            "step {}: eps1 {eps1:e} eps3 {eps3:e} sigma1 {sigma1:e} sigma3 {sigma3:e} q {q:e}",
+            k + 1
+        );
+        assert!((eps1 - eps).abs() < 1e-12, "eps1 {eps1}");
+        assert!((eps3 - eps).abs() < 1e-12, "eps3 {eps3}");
+        assert!((eps_v - (1.0 - (1.0 - eps) * (1.0 - eps))).abs() < 1e-12);
+        assert!(p > p_prev, "step {}: p {p} not above {p_prev}", k + 1);
+        assert!(q.abs() < 0.1 * p, "step {}: q {q} vs p {p}", k + 1);
+        assert_eq!(p, 0.5 * (sigma1 + sigma3));
+        p_prev = p;
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// The same loading on an `[elastic]` case: p = σ3 + (λ + μ) · 2ε, the
+/// plane-strain bulk modulus against the volumetric strain 2ε (small
+/// strain; the updated-Lagrangian run differs by O(ε) = 0.3 %, hence 1 %),
+/// q = 0 to round-off (a homogeneous field).
+#[test]
+fn elastic_hydrostatic_strain_gives_the_plane_strain_bulk_modulus() {
+    let d = tmpdir("elastic-hydro-strain");
+    let case = d.join("el.toml");
+    let text = r#"name = "el"
+[specimen]
+width = 0.05
+height = 0.04
+nx = 2
+ny = 2
+[loading]
+kind = "hydrostatic"
+control = "strain"
+confining_pressure = 1e6
+strain_per_step = 1e-3
+final_strain = 3e-3
+[elastic]
+young = 1e9
+poisson = 0.25
+[newton]
+criterion = "force"
+force_tolerance = 1e-8
+aitken = false
+"#;
+    std::fs::write(&case, text).unwrap();
+    let out = d.join("o");
+    run(&case, &out, &["--no-report"]);
+    let rows = global_rows(&out);
+    assert_eq!(rows.len(), 3);
+    let (e, nu) = (1e9, 0.25);
+    let (lambda, mu) = (
+        e * nu / ((1.0 + nu) * (1.0 - 2.0 * nu)),
+        e / (2.0 * (1.0 + nu)),
+    );
+    for (k, r) in rows.iter().enumerate() {
+        let eps = 1e-3 * (k + 1) as f64;
+        let (p, q) = (r[7], r[8]);
+        let expected = 1e6 + (lambda + mu) * 2.0 * eps;
+        assert!(
+            (p - expected).abs() / expected < 1e-2,
+            "p {p} vs {expected}"
+        );
+        assert!(q.abs() < 1e-9 * p, "q {q}");
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
 /// An `[elastic]` case runs in a blink and gives the plane-strain biaxial
 /// answer q = E ε1 / (1 − ν²) (small strain; the updated-Lagrangian
 /// hypoelastic law departs from it at O(ε1) ≈ 0.3 % here, hence 1 %).

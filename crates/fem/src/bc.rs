@@ -11,9 +11,12 @@
 //! bottom u_y = 0 (smooth), bottom-centre
 //! node also u_x = 0, top u_y prescribed (displacement control, downward in
 //! compression), left and right edges under the confining pressure σ₃ as a
-//! follower traction. Hydrostatic test: the same bottom support, pressure on
-//! the left, right and top edges (the bottom reaction supplies it on the
-//! bottom edge), ramped.
+//! follower traction. Hydrostatic test under pressure control: the same
+//! bottom support, pressure on the left, right and top edges (the bottom
+//! reaction supplies it on the bottom edge), ramped. Hydrostatic test under
+//! strain control: no pressure; bottom u_y = 0 and left u_x = 0 (smooth
+//! supports), top u_y and right u_x prescribed, both axes shortened by the
+//! same strain per step.
 
 use serde::{Deserialize, Serialize};
 
@@ -63,6 +66,10 @@ pub enum LoadKind {
     Hydrostatic(Hydrostatic),
     /// Anything else (σ₁ from the top reaction, σ₃ = 0).
     Custom,
+    /// Hydrostatic loading under strain control: σ₁ from the top reaction,
+    /// σ₃ from the right reaction. (Last, so that the other variants keep
+    /// their serialised indices.)
+    HydrostaticStrain(HydrostaticStrain),
 }
 
 /// Biaxial compression step (`docs/model.md`, "Boundary conditions").
@@ -105,6 +112,29 @@ impl Hydrostatic {
                 pressure_end: p0 + (p1 - p0) * (k + 1) as f64 / n as f64,
             })
             .collect()
+    }
+}
+
+/// Hydrostatic step under strain control (`docs/model.md`, "Boundary
+/// conditions"): the top edge moves down and the right edge moves left,
+/// both smooth, while the bottom and left edges are smooth supports, so
+/// the specimen shrinks along both axes.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HydrostaticStrain {
+    /// Downward displacement of the top edge in this step (m, > 0 shrinks).
+    pub top_displacement_per_step: f64,
+    /// Leftward displacement of the right edge in this step (m, > 0 shrinks).
+    pub right_displacement_per_step: f64,
+}
+
+impl HydrostaticStrain {
+    /// The step that shortens the height by Δε · ly and the width by
+    /// Δε · lx (the same strain Δε of the initial lengths on both axes).
+    pub fn from_strain_increment(mesh: &Mesh, d_eps: f64) -> Self {
+        Self {
+            top_displacement_per_step: d_eps * mesh.ly(),
+            right_displacement_per_step: d_eps * mesh.lx(),
+        }
     }
 }
 
@@ -195,6 +225,35 @@ impl LoadStep {
         }
     }
 
+    /// The hydrostatic step under strain control: bottom u_y = 0 and left
+    /// u_x = 0 (smooth supports, which hold both translations and the
+    /// rotation), the top nodes' u_y and the right nodes' u_x prescribed;
+    /// no pressure. Every dof is prescribed once: a corner node has its
+    /// x from a vertical edge and its y from a horizontal one.
+    pub fn hydrostatic_strain(mesh: &Mesh, h: &HydrostaticStrain) -> Self {
+        let bd = mesh.boundary();
+        let edge = |nodes: &[usize], component: usize, increment: f64| {
+            nodes
+                .iter()
+                .map(|&node| Dirichlet {
+                    node,
+                    component,
+                    increment,
+                })
+                .collect::<Vec<_>>()
+        };
+        let mut dirichlet = edge(&bd.bottom.nodes, 1, 0.0);
+        dirichlet.extend(edge(&bd.left.nodes, 0, 0.0));
+        dirichlet.extend(edge(&bd.top.nodes, 1, -h.top_displacement_per_step));
+        dirichlet.extend(edge(&bd.right.nodes, 0, -h.right_displacement_per_step));
+        Self {
+            dirichlet,
+            pressures: Vec::new(),
+            nodal_forces: None,
+            kind: LoadKind::HydrostaticStrain(*h),
+        }
+    }
+
     /// A step with only Dirichlet conditions.
     pub fn displacement(dirichlet: Vec<Dirichlet>) -> Self {
         Self {
@@ -270,10 +329,13 @@ impl LoadStep {
 pub struct GlobalResponse {
     /// Axial strain ε₁ = (H₀ − H)/H₀, H the mean top y minus the mean bottom y.
     pub eps1: f64,
-    /// Axial stress σ₁: the reaction on the displacement-controlled edge
-    /// (top for biaxial, bottom for hydrostatic) over its current length.
+    /// Axial stress σ₁: the vertical reaction on the top edge (biaxial,
+    /// hydrostatic under strain control) or the bottom edge (hydrostatic
+    /// under pressure control) over its current length.
     pub sigma1: f64,
-    /// Confining stress σ₃ applied on the sides.
+    /// Lateral stress σ₃: the confining pressure applied on the sides, or
+    /// under hydrostatic strain control the horizontal reaction on the
+    /// right edge over its current length.
     pub sigma3: f64,
     /// Lateral strain ε₃ = (W₀ − W)/W₀, W the mean right x minus the mean
     /// left x (negative when the specimen bulges).
@@ -285,8 +347,9 @@ pub struct GlobalResponse {
 impl LoadStep {
     /// The specimen's response measured from an assembly's forces (reactions
     /// R = f_int − f_ext on the supported edges, dof-indexed) and the mesh's
-    /// current geometry: σ₁ from the displacement-controlled edge's reaction
-    /// as [`LoadKind`] says, the strains from the mean edge positions.
+    /// current geometry: σ₁ (and under hydrostatic strain control σ₃) from
+    /// the reactions of the edges [`LoadKind`] names, the strains from the
+    /// mean edge positions.
     pub fn global_response(&self, mesh: &Mesh, f_int: &[f64], f_ext: &[f64]) -> GlobalResponse {
         let b = mesh.boundary();
         let (x, x0) = (mesh.coordinates(), mesh.reference_coordinates());
@@ -299,12 +362,13 @@ impl LoadStep {
         let w0 = mean(&b.right.nodes, x0, 0) - mean(&b.left.nodes, x0, 0);
         let a = mesh.area_of(x);
         let a0 = mesh.area_of(x0);
-        let reaction_y = |nodes: &[usize]| {
+        let reaction = |nodes: &[usize], c: usize| {
             nodes
                 .iter()
-                .map(|&n| f_int[2 * n + 1] - f_ext[2 * n + 1])
+                .map(|&n| f_int[2 * n + c] - f_ext[2 * n + c])
                 .sum::<f64>()
         };
+        let reaction_y = |nodes: &[usize]| reaction(nodes, 1);
         let length = |nodes: &[usize]| {
             let (p, q) = (x[nodes[0]], x[nodes[nodes.len() - 1]]);
             ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2)).sqrt()
@@ -319,6 +383,12 @@ impl LoadStep {
                 hy.pressure_end,
             ),
             LoadKind::Custom => (-reaction_y(&b.top.nodes) / length(&b.top.nodes), 0.0),
+            // Compression positive, as for the biaxial platen: a compressed
+            // specimen's f_int points down on the top edge, left on the right.
+            LoadKind::HydrostaticStrain(_) => (
+                -reaction_y(&b.top.nodes) / length(&b.top.nodes),
+                -reaction(&b.right.nodes, 0) / length(&b.right.nodes),
+            ),
         };
         GlobalResponse {
             eps1: (h0 - h) / h0,

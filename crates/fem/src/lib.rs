@@ -5,7 +5,8 @@
 //! - [`element::q8`], [`quadrature`]: shape functions and Gauss rules.
 //! - [`assembly`]: B operator, sparse tangent and force assembly, follower
 //!   pressure.
-//! - [`bc`]: Dirichlet conditions, load steps (biaxial, hydrostatic).
+//! - [`bc`]: Dirichlet conditions, load steps (biaxial; hydrostatic under
+//!   pressure or strain control).
 //! - [`material`]: the batch material trait; [`materials::linear_elastic`].
 //! - [`newton`]: Newton–Raphson with step cutting, the [`newton::Solver`].
 //! - [`mod@bench`]: one timed Newton iteration (`fe2dem bench fem`).
@@ -25,7 +26,8 @@ pub mod newton;
 pub mod quadrature;
 
 pub use bc::{
-    Biaxial, Dirichlet, EdgePressure, GlobalResponse, Hydrostatic, LoadKind, LoadStep, NodalForces,
+    Biaxial, Dirichlet, EdgePressure, GlobalResponse, Hydrostatic, HydrostaticStrain, LoadKind,
+    LoadStep, NodalForces,
 };
 pub use error::{MeshError, NewtonError, RigidMode, StepFailure};
 pub use material::{BatchMaterial, MaterialError, MaterialResponse};

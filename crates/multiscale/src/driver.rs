@@ -11,7 +11,9 @@
 //! [`BiaxialRun::initial_stress`] reports the template's stress for a check.
 //!
 //! Each load step shortens the specimen by Δε₁ · ly ([`fem::Biaxial`]);
-//! the Newton solver cuts it into sub-steps when needed, the material
+//! the hydrostatic variants ramp a pressure on the left, right and top
+//! edges ([`fem::Hydrostatic`]) or shorten both axes by Δε of their initial
+//! lengths ([`fem::HydrostaticStrain`]). The Newton solver cuts it into sub-steps when needed, the material
 //! commits each converged sub-step, and the debonding of the load step is
 //! counted from [`DemMaterial::mark_load_step`].
 
@@ -51,9 +53,17 @@ pub struct BiaxialConfig {
     /// Hydrostatic loading instead of biaxial: the pressure on the left,
     /// right and top edges is ramped linearly from `confining_pressure` to
     /// this value (Pa) over `steps` steps (the bottom is supported; σ1 is
-    /// then the bottom reaction). `None`: the biaxial test.
+    /// then the bottom reaction). `None`: the biaxial test, or the
+    /// hydrostatic test under strain control.
     #[serde(default)]
     pub hydrostatic_to: Option<f64>,
+    /// Hydrostatic loading under strain control instead of biaxial: each
+    /// load step shortens the height and the width by `strain_increment` of
+    /// their initial lengths (top and right edges moved in, bottom and left
+    /// edges smooth supports; σ1 and σ3 are the top and right reactions).
+    /// Excludes `hydrostatic_to`.
+    #[serde(default)]
+    pub hydrostatic_strain: bool,
 }
 
 /// The Newton settings the study of `docs/newton_study.md` chose for the
@@ -88,6 +98,7 @@ impl Default for BiaxialConfig {
             cells: CellOptions::default(),
             heterogeneity: Heterogeneity::Homogeneous,
             hydrostatic_to: None,
+            hydrostatic_strain: false,
         }
     }
 }
@@ -99,9 +110,11 @@ pub struct StepRow {
     pub step: usize,
     /// Axial strain ε₁ (top shortening / initial height).
     pub eps1: f64,
-    /// Axial stress σ₁ (top reaction / current top length, Pa).
+    /// Axial stress σ₁ (top reaction / current top length, Pa; the
+    /// bottom's under a hydrostatic pressure ramp).
     pub sigma1: f64,
-    /// Confining stress σ₃ (Pa).
+    /// Confining stress σ₃ (Pa): the applied pressure, or under hydrostatic
+    /// strain control the right reaction / current right length.
     pub sigma3: f64,
     /// Deviatoric stress q = σ₁ − σ₃ (Pa).
     pub q: f64,
@@ -270,7 +283,8 @@ pub struct BiaxialRun<M = DemMaterial> {
     /// Report of the last load step (convergence table), if any.
     pub last_report: Option<StepReport>,
     load: LoadStep,
-    /// Per-step loads of a hydrostatic ramp (empty for biaxial).
+    /// Per-step loads of a hydrostatic ramp (empty for biaxial and for
+    /// hydrostatic strain control, whose steps are all `load`).
     ramp: Vec<LoadStep>,
 }
 
@@ -353,12 +367,20 @@ impl<M: RunMaterial> BiaxialRun<M> {
     }
 
     fn assemble(config: BiaxialConfig, solver: Solver, material: M, rows: Vec<StepRow>) -> Self {
-        let b = Biaxial::from_strain_increment(
-            solver.mesh(),
-            config.confining_pressure,
-            config.strain_increment,
-        );
-        let load = LoadStep::biaxial(solver.mesh(), &b);
+        let load = if config.hydrostatic_strain {
+            let h = fem::HydrostaticStrain::from_strain_increment(
+                solver.mesh(),
+                config.strain_increment,
+            );
+            LoadStep::hydrostatic_strain(solver.mesh(), &h)
+        } else {
+            let b = Biaxial::from_strain_increment(
+                solver.mesh(),
+                config.confining_pressure,
+                config.strain_increment,
+            );
+            LoadStep::biaxial(solver.mesh(), &b)
+        };
         let ramp = match config.hydrostatic_to {
             Some(p1) => fem::Hydrostatic::ramp(config.confining_pressure, p1, config.steps)
                 .iter()
@@ -497,6 +519,12 @@ fn check_config(c: &BiaxialConfig) -> Result<(), MultiscaleError> {
                 "{} must be finite and below 0.1 per step",
                 c.strain_increment
             ),
+        );
+    }
+    if c.hydrostatic_strain && c.hydrostatic_to.is_some() {
+        return bad(
+            "hydrostatic_strain",
+            "strain control excludes a pressure ramp (hydrostatic_to)".into(),
         );
     }
     c.heterogeneity.validate()

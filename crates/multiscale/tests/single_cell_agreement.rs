@@ -36,6 +36,7 @@ fn coupled_homogeneous_specimen_matches_single_cell_biaxial() {
         },
         heterogeneity: Heterogeneity::Homogeneous,
         hydrostatic_to: None,
+        hydrostatic_strain: false,
         cells: Default::default(),
     };
     let run = run_biaxial(&config, &cell, |_, _| {}).expect("coupled run");

@@ -7,7 +7,9 @@
 //! table2_case = "I"               # optional: the paper's case, for the report
 //! seed = 1                        # provenance; heterogeneity seeds are in [heterogeneity]
 //! [specimen]                      # width, height (m), nx, ny
-//! [loading]                       # kind = "biaxial", confining_pressure, strain_per_step, axial_strain
+//! [loading]                       # kind = "biaxial", confining_pressure, strain_per_step, axial_strain;
+//!                                 # or kind = "hydrostatic", control = "pressure" (final_pressure, steps)
+//!                                 # | "strain" (strain_per_step, final_strain)
 //! [cell]                          # packing = "FILE.pack" | "FILE.xyr" | "builtin:yade-rve-A"; consolidate
 //! [material] / [dem]              # overrides of the packing's settings (docs/cli.md, "Material table")
 //! [heterogeneity]                 # kind = "homogeneous" | "gaussian" | "weak_points" | "correlated"
@@ -96,15 +98,27 @@ impl Default for Specimen {
     }
 }
 
-/// `[loading]`: the drained biaxial test of the paper (Fig. 4).
+/// `[loading]`: the drained biaxial test of the paper (Fig. 4), or the
+/// hydrostatic test (Fig. 9) under pressure or strain control.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Loading {
-    /// `kind`: "biaxial" (bottom smooth, top displacement-controlled, sides at σ3).
+    /// `kind`: "biaxial" (bottom smooth, top displacement-controlled, sides
+    /// at σ3) or "hydrostatic".
     pub kind: LoadingKind,
-    /// `confining_pressure` σ3 (Pa, compression positive).
+    /// `control` (hydrostatic only): "pressure" (the default: a pressure
+    /// ramp on the left, right and top edges) or "strain" (the top and
+    /// right edges moved in, the bottom and left edges held: both axes
+    /// shortened by `strain_per_step` per load step up to `final_strain`).
+    /// An error on a biaxial case.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub control: Option<HydrostaticControl>,
+    /// `confining_pressure` σ3 (Pa, compression positive); the start of a
+    /// hydrostatic test (the cells' consolidation pressure).
     pub confining_pressure: f64,
-    /// `strain_per_step` Δε1 per load step (default 1e-3, the original's 0.1 %).
+    /// `strain_per_step` Δε1 per load step (default 1e-3, the original's
+    /// 0.1 %); under hydrostatic strain control the shortening of each axis
+    /// per load step (a strain of its initial length).
     #[serde(default = "default_strain_per_step")]
     pub strain_per_step: f64,
     /// `axial_strain`: the final ε1 of a biaxial test (the number of steps is
@@ -118,6 +132,11 @@ pub struct Loading {
     /// `steps` (hydrostatic): load steps of the pressure ramp.
     #[serde(default)]
     pub steps: usize,
+    /// `final_strain` (hydrostatic, control = "strain"): the shortening of
+    /// each axis at the end, ε (the number of steps is final_strain /
+    /// strain_per_step, rounded; the area shrinks by 1 − (1 − ε)² ≈ 2ε).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub final_strain: Option<f64>,
 }
 
 fn default_strain_per_step() -> f64 {
@@ -130,8 +149,24 @@ fn default_strain_per_step() -> f64 {
 pub enum LoadingKind {
     /// Drained biaxial compression.
     Biaxial,
-    /// Pressure on every side, ramped (the specimen's P*, paper Fig. 9).
+    /// Equal loading on both axes, by a pressure ramp or by prescribed
+    /// edge displacements (`control`; the specimen's P*, paper Fig. 9).
     Hydrostatic,
+}
+
+/// How a hydrostatic test is driven (`[loading] control`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HydrostaticControl {
+    /// The pressure on the left, right and top edges ramped from
+    /// `confining_pressure` to `final_pressure` in `steps` (bottom supported).
+    Pressure,
+    /// Displacement control: per load step the top edge moves down by
+    /// `strain_per_step` · height and the right edge left by
+    /// `strain_per_step` · width; the bottom and left edges are smooth
+    /// supports. Goes through the loss of stiffness at P*, which a
+    /// pressure ramp cannot.
+    Strain,
 }
 
 /// `[cell]`: where the cell comes from.
@@ -287,7 +322,66 @@ impl Case {
                 format!("must be in (0, 0.05), found {:?}", l.strain_per_step),
             ));
         }
-        if l.kind == LoadingKind::Hydrostatic {
+        let loading_err = |key: &str, reason: String| key_err(text, source, "loading", key, reason);
+        if l.kind == LoadingKind::Biaxial {
+            if l.control.is_some() {
+                return Err(loading_err(
+                    "control",
+                    "applies to kind = \"hydrostatic\" only (a biaxial test is always displacement-controlled at the top, sigma3 on the sides)".into(),
+                ));
+            }
+            if l.final_strain.is_some() {
+                return Err(loading_err(
+                    "final_strain",
+                    "applies to kind = \"hydrostatic\" with control = \"strain\" only; a biaxial test ends at axial_strain".into(),
+                ));
+            }
+        }
+        if self.hydrostatic_strain() {
+            let Some(eps) = l.final_strain else {
+                return Err(loading_err(
+                    "final_strain",
+                    "a hydrostatic test under control = \"strain\" needs final_strain, the shortening of each axis at the end (e.g. 0.035)".into(),
+                ));
+            };
+            if !(eps.is_finite() && eps >= l.strain_per_step && eps < 0.5) {
+                return Err(loading_err(
+                    "final_strain",
+                    format!(
+                        "must be in [strain_per_step, 0.5) (at least one load step), found {eps:?}"
+                    ),
+                ));
+            }
+            if l.final_pressure != 0.0 {
+                return Err(loading_err(
+                    "final_pressure",
+                    "applies to control = \"pressure\" only; under strain control the test ends at final_strain".into(),
+                ));
+            }
+            if l.steps != 0 {
+                return Err(loading_err(
+                    "steps",
+                    "applies to control = \"pressure\" only; under strain control the steps are final_strain / strain_per_step".into(),
+                ));
+            }
+            let n = crate::limits::load_steps_f64(self);
+            if n > crate::limits::MAX_LOAD_STEPS as f64 {
+                return Err(loading_err(
+                    "strain_per_step",
+                    format!(
+                        "final_strain / strain_per_step = {n:e} load steps, above the limit of {}",
+                        crate::limits::MAX_LOAD_STEPS
+                    ),
+                ));
+            }
+        } else if l.kind == LoadingKind::Hydrostatic {
+            if l.final_strain.is_some() {
+                return Err(loading_err(
+                    "final_strain",
+                    "applies to control = \"strain\" only; a pressure ramp ends at final_pressure"
+                        .into(),
+                ));
+            }
             if !(l.final_pressure.is_finite() && l.final_pressure > 0.0) {
                 return Err(key_err(
                     text,
@@ -469,19 +563,32 @@ impl Case {
         Ok(())
     }
 
-    /// Number of load steps: round(axial_strain / strain_per_step).
+    /// Number of load steps: round(axial_strain / strain_per_step) (biaxial),
+    /// round(final_strain / strain_per_step) (hydrostatic strain control),
+    /// `steps` (hydrostatic pressure ramp).
     pub fn steps(&self) -> usize {
-        match self.loading.kind {
-            LoadingKind::Hydrostatic => self.loading.steps.max(1),
-            LoadingKind::Biaxial => (self.loading.axial_strain / self.loading.strain_per_step)
-                .round()
-                .max(1.0) as usize,
+        let l = &self.loading;
+        let by_strain = |total: f64| (total / l.strain_per_step).round().max(1.0) as usize;
+        match l.kind {
+            LoadingKind::Hydrostatic if self.hydrostatic_strain() => {
+                by_strain(l.final_strain.unwrap_or(0.0))
+            }
+            LoadingKind::Hydrostatic => l.steps.max(1),
+            LoadingKind::Biaxial => by_strain(l.axial_strain),
         }
     }
 
-    /// The end pressure of a hydrostatic ramp, `None` for biaxial.
+    /// Whether this is a hydrostatic test under strain control.
+    pub fn hydrostatic_strain(&self) -> bool {
+        self.loading.kind == LoadingKind::Hydrostatic
+            && self.loading.control == Some(HydrostaticControl::Strain)
+    }
+
+    /// The end pressure of a hydrostatic ramp, `None` for biaxial and for
+    /// hydrostatic strain control.
     pub fn hydrostatic_to(&self) -> Option<f64> {
-        (self.loading.kind == LoadingKind::Hydrostatic).then_some(self.loading.final_pressure)
+        (self.loading.kind == LoadingKind::Hydrostatic && !self.hydrostatic_strain())
+            .then_some(self.loading.final_pressure)
     }
 
     /// The Newton settings for the FEM solver.

@@ -120,6 +120,7 @@ pub(crate) fn config_of(case: &Case) -> BiaxialConfig {
         cells: case.cell_options(),
         heterogeneity: case.heterogeneity.clone(),
         hydrostatic_to: case.hydrostatic_to(),
+        hydrostatic_strain: case.hydrostatic_strain(),
     }
 }
 
@@ -474,7 +475,7 @@ impl Stepping<'_> {
                 let msg = format!("run failed at load step {}: {e}", run.steps_done() + 1);
                 self.log.line(&msg);
                 self.log.line(&format!(
-                    "outputs and the checkpoint up to load step {} are kept. To go on from there, change only keys that may change on resume — [newton] (e.g. max_iterations, max_cuts, tolerances, accept_unconverged), [output] (except history_points) or loading.axial_strain — and run `fe2dem run {} --out {} --resume`; any other change needs a new --out (why such a step may not converge: README, \"Quick start\", \"Known limit\")",
+                    "outputs and the checkpoint up to load step {} are kept. To go on from there, change only keys that may change on resume — [newton] (e.g. max_iterations, max_cuts, tolerances, accept_unconverged), [output] (except history_points) or loading.axial_strain / loading.final_strain — and run `fe2dem run {} --out {} --resume`; any other change needs a new --out (why such a step may not converge: README, \"Quick start\", \"Known limit\")",
                     run.steps_done(),
                     self.opts.case_source,
                     self.opts.out.display()
