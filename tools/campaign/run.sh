@@ -10,6 +10,9 @@
 # Run from the repository root after `cargo build --release`. A case whose
 # run folder exists is resumed (a killed campaign picks up where it stopped);
 # a finished one is only re-reported. THREADS="--threads N" sets the threads.
+# AXIAL_STRAIN=e runs the biaxial cases to e instead of their 6 % (a first
+# pass to the paper's strains of interest); a later call without it resumes
+# them to 6 %.
 #
 # CELLS=shipped (the default) runs cases/CASE.toml as they are.
 # CELLS=calibrated swaps each type-A packing for its calibrated counterpart
@@ -64,6 +67,9 @@ for c in "${CASES[@]}"; do
     sed -E -e "s#^packing = \"cells/#packing = \"$ROOT/cases/cells/#" "$src" > "$toml"
   fi
   grep -q "^packing = \"/" "$toml" || { echo "$src: packing line not rewritten" >&2; exit 2; }
+  if [ -n "${AXIAL_STRAIN:-}" ]; then
+    sed -i -E "s/^axial_strain = [0-9.e-]+/axial_strain = $AXIAL_STRAIN/" "$toml"
+  fi
   out="$RUNS/$c"
   if [ -f "$out/run.log" ]; then resume=--resume; else resume=; fi
   echo "== $c ($(date -u +%H:%M:%S))"

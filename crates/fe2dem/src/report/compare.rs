@@ -42,8 +42,8 @@ pub fn compare(a: &Path, b: &Path, out: &Path) -> anyhow::Result<ReportSummary> 
     );
     let oa = onset(&ra);
     let ob = onset(&rb);
-    let ha = headline(&ra, &sa, oa);
-    let hb = headline(&rb, &sb, ob);
+    let ha = headline(&ra, &sa, oa, None);
+    let hb = headline(&rb, &sb, ob, None);
     for (x, y) in ha.iter().zip(&hb) {
         let _ = writeln!(md, "| {} | {} | {} |", x.0, x.1, y.1);
     }

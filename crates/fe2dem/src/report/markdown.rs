@@ -92,10 +92,14 @@ pub(super) fn case_line(case: &str, mesh: Option<(i64, i64)>) -> String {
 }
 
 /// Headline numbers of a run, as (label, value) rows.
+/// `on_p` is the rule's C* or P* ([`super::Onset::p`]): under strain control
+/// a hydrostatic run's knee row comes after the pressure has dropped in the
+/// collapse, so p at that row is not P*.
 pub(super) fn headline(
     run: &RunDir,
     st: &Stages,
     on: (Option<usize>, bool),
+    on_p: Option<f64>,
 ) -> Vec<(String, String)> {
     let g = &run.global;
     let mut rows = Vec::new();
@@ -173,7 +177,8 @@ pub(super) fn headline(
     rows.push((
         format!("{star} (accelerated compaction)"),
         on.0.map_or("not found".into(), |i| {
-            format!("p = {:.2} MPa at ε1 = {:.2} %", mpa(g.p[i]), pct(g.eps1[i]))
+            let p = on_p.unwrap_or(g.p[i]);
+            format!("p = {:.2} MPa at ε1 = {:.2} %", mpa(p), pct(g.eps1[i]))
         }),
     ));
     rows

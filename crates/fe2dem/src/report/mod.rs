@@ -142,7 +142,7 @@ pub fn write_report_with(run_dir: &Path, opts: &ReportOptions) -> anyhow::Result
         let _ = writeln!(md, "{}\n", case_line(c, run.case.mesh));
     }
     let _ = writeln!(md, "## Headline numbers\n\n| quantity | value |\n|---|---|");
-    for (k, v) in headline(&run, &st, on) {
+    for (k, v) in headline(&run, &st, on, onset_full.p) {
         let _ = writeln!(md, "| {k} | {v} |");
     }
     let _ = writeln!(
