@@ -2,7 +2,7 @@
 # The validation campaign (issue 14, docs/validation.md): runs the paper's
 # cases with the shipped Newton defaults, writes each run's report, and keeps
 # the small results in KEEP/CASE/ (report.json, report.md, global.csv,
-# case.toml, the q-N figure, the run time), which tools/campaign/validation.py
+# case.toml, timings.csv, the q-N figure), which tools/campaign/validation.py
 # turns into docs/validation.md.
 #
 #   tools/campaign/run.sh RUNS_DIR [CASE ...]     (default: every case, below)
@@ -84,7 +84,6 @@ for c in "${CASES[@]}"; do
   "$F" report "$out" $hyd > "$RUNS/$c.report.log" 2>&1 || { echo "$c: report failed"; continue; }
   keep="$KEEP/$c"
   mkdir -p "$keep"
-  cp "$out/report.json" "$out/report.md" "$out/global.csv" "$out/case.toml" "$keep/"
+  cp "$out/report.json" "$out/report.md" "$out/global.csv" "$out/case.toml" "$out/timings.csv" "$keep/"
   cp "$out/figures/fig06_q_N.png" "$keep/" 2>/dev/null || true
-  grep -h "wall" "$RUNS/$c.log" | tail -1 > "$keep/wall.txt" || true
 done
