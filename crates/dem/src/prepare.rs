@@ -166,17 +166,28 @@ impl Recipe {
     /// The calibrated recipe of `kind` (the measurements over seeds 1–5
     /// are in `cases/README.md`): the recipe of [`Recipe::new`] with the
     /// shear stress relaxed by the servo in every stage (|σ_xy| < 1e-3 p),
-    /// and for type A a compaction friction of 22.5° instead of 25°: a
-    /// denser matrix around the same placeholders, which raises the
-    /// single-cell P* (median over seeds 1–5 from 22.6 to 24.6 MPa with
-    /// the offset knee) and keeps particles and contacts within 3 % of
-    /// Table 2. Type B: its defaults with the shear relaxed (not
-    /// recalibrated).
+    /// and
+    ///
+    /// - type A: a compaction friction of 22.5° instead of 25°: a denser
+    ///   matrix around the same placeholders, which raises the single-cell
+    ///   P* (median over seeds 1–5 from 22.6 to 24.6 MPa with the offset
+    ///   knee) and keeps particles and contacts within 3 % of Table 2;
+    /// - type B: no placeholders (fraction 0 instead of 0.0025) and a
+    ///   compaction friction of 32.5° instead of 27.5°. Without the two
+    ///   macro-pores the cell is denser (porosity over seeds 1–5 from
+    ///   0.280 to 0.274 on average, Table 2: 0.273); the higher friction
+    ///   gives back the contacts the denser packing would add (mean 1214,
+    ///   Table 2: 1231). The single-cell isotropic P* rises from a median
+    ///   of 129 MPa to 142 MPa (to 250 MPa, the offset knee).
     pub fn calibrated(kind: CellType, pressure: f64, seed: u64) -> Self {
         let mut r = Recipe::new(kind, pressure, seed);
         r.servo.relax_shear = true;
-        if kind == CellType::A {
-            r.compaction_friction = 22.5;
+        match kind {
+            CellType::A => r.compaction_friction = 22.5,
+            CellType::B => {
+                r.compaction_friction = 32.5;
+                r.large_fraction = 0.0;
+            }
         }
         r
     }

@@ -48,6 +48,51 @@ fn preparation_is_deterministic_and_rattler_free() {
     assert_eq!(log.len(), 4);
 }
 
+/// `Recipe::calibrated` changes only its named knobs (`cases/README.md`,
+/// "Calibrated cells"), and the original recipes keep the defaults the
+/// shipped cells were made with.
+#[test]
+fn calibrated_recipes_change_only_their_knobs() {
+    let (p, seed) = (10e6, 4);
+    let mut a = Recipe::new(CellType::A, p, seed);
+    a.servo.relax_shear = true;
+    a.compaction_friction = 22.5;
+    assert_eq!(Recipe::calibrated(CellType::A, p, seed), a);
+    let mut b = Recipe::new(CellType::B, p, seed);
+    b.servo.relax_shear = true;
+    b.compaction_friction = 32.5;
+    b.large_fraction = 0.0;
+    assert_eq!(Recipe::calibrated(CellType::B, p, seed), b);
+    let b = Recipe::new(CellType::B, p, seed);
+    assert_eq!(
+        (b.compaction_friction, b.large_fraction, b.servo.relax_shear),
+        (27.5, 0.0025, false)
+    );
+    let a = Recipe::new(CellType::A, p, seed);
+    assert_eq!(
+        (a.compaction_friction, a.large_fraction, a.servo.relax_shear),
+        (25.0, 0.02, false)
+    );
+}
+
+/// A small calibrated type-B cell: no placeholder to remove, σ_xy relaxed.
+#[test]
+fn calibrated_type_b_has_no_placeholders_and_no_shear_stress() {
+    let mut r = Recipe::calibrated(CellType::B, 2e6, 7);
+    r.particles = 150;
+    let (rve, rep) = prepare(&r, &mut |_| {}).expect("prepare");
+    assert_eq!(rep.large_removed, 0);
+    let s = homogenize::summary(&rve);
+    assert_eq!(s.particles, 150 - rep.rattlers_removed);
+    assert!(
+        s.stress[0][1].abs() < 2e-3 * 2e6,
+        "σ_xy = {} Pa",
+        s.stress[0][1]
+    );
+    assert_eq!(s.bonds, s.contacts);
+    assert_eq!(rve.material.friction_angle, 30.0, "friction restored");
+}
+
 #[test]
 fn bad_recipes_are_refused() {
     let mut r = small(1);
