@@ -17,7 +17,8 @@
 # CELLS=shipped (the default) runs cases/CASE.toml as they are.
 # CELLS=calibrated swaps each type-A packing for its calibrated counterpart
 # (cases/README.md, "Calibrated cells": the seed-2 cell brought to the case's
-# sigma3) and keeps the results in docs/campaign/calibrated/ instead. The
+# sigma3), and each type-B packing for the calibrated seed-1 cell (at 10 MPa,
+# or brought to 100 MPa), and keeps the results in docs/campaign/calibrated/. The
 # shipped cells are the default because the calibrated ones, made to match
 # the isotropic P*, are far stronger in drained biaxial loading than YADE's
 # own cell of the paper's recipe and show no C* (docs/validation.md, "Which
@@ -32,8 +33,8 @@ CASES=("$@")
 ROOT=$(pwd)
 CELLS=${CELLS:-shipped}
 case $CELLS in
-  shipped) KEEP=docs/campaign; ISO_A=A_1MPa.pack ;;
-  calibrated) KEEP=docs/campaign/calibrated; ISO_A=A_1MPa_cal.pack ;;
+  shipped) KEEP=docs/campaign; ISO_A=A_1MPa.pack; ISO_B=B_10MPa.pack ;;
+  calibrated) KEEP=docs/campaign/calibrated; ISO_A=A_1MPa_cal.pack; ISO_B=B_10MPa_cal_s1.pack ;;
   *) echo "CELLS must be shipped or calibrated, found $CELLS" >&2; exit 2 ;;
 esac
 mkdir -p "$RUNS" "$KEEP"
@@ -41,7 +42,7 @@ mkdir -p "$RUNS" "$KEEP"
 # single-cell isotropic curve of each cell type, from a pressure at or below
 # every sigma3 of that type (type A from 1 MPa, type B from 10 MPa) to past
 # its knee. A few seconds each; kept beside the results.
-for ref in "iso_A $ISO_A 40e6 78" "iso_B B_10MPa.pack 150e6 70"; do
+for ref in "iso_A $ISO_A 40e6 78" "iso_B $ISO_B 150e6 70"; do
   set -- $ref
   if [ ! -f "$KEEP/$1/curve.csv" ]; then
     mkdir -p "$KEEP/$1"
@@ -56,12 +57,14 @@ for c in "${CASES[@]}"; do
   [ -f "$src" ] || { echo "no case file $src" >&2; exit 2; }
   toml="$RUNS/$c.toml"
   # Paths made absolute; with CELLS=calibrated, A_10MPa.pack -> the seed-2
-  # cell (the one of the five that meets every Table 2 figure) and
-  # A_<p>MPa.pack -> A_<p>MPa_cal.pack (the seed-2 cell brought to p).
+  # cell (the one of the five that meets every Table 2 figure),
+  # A_<p>MPa.pack -> A_<p>MPa_cal.pack (the seed-2 cell brought to p), and
+  # the type-B cells -> their calibrated seed-1 counterparts.
   if [ "$CELLS" = calibrated ]; then
     sed -E -e "s#^packing = \"cells/A_10MPa.pack\"#packing = \"$ROOT/cases/cells/A_10MPa_cal_s2.pack\"#" \
            -e "s#^packing = \"cells/A_([0-9.]+)MPa.pack\"#packing = \"$ROOT/cases/cells/A_\1MPa_cal.pack\"#" \
-           -e "s#^packing = \"cells/(B_[0-9.]+MPa.pack)\"#packing = \"$ROOT/cases/cells/\1\"#" \
+           -e "s#^packing = \"cells/B_10MPa.pack\"#packing = \"$ROOT/cases/cells/B_10MPa_cal_s1.pack\"#" \
+           -e "s#^packing = \"cells/B_100MPa.pack\"#packing = \"$ROOT/cases/cells/B_100MPa_cal.pack\"#" \
            "$src" > "$toml"
   else
     sed -E -e "s#^packing = \"cells/#packing = \"$ROOT/cases/cells/#" "$src" > "$toml"

@@ -299,11 +299,11 @@ def main():
            "`report.json`, `global.csv`, `case.toml`, `timings.csv`). Do not edit by hand:",
            "rerun the campaign (or one case of it) and regenerate.", "",
            "## How the runs are made", "",
-           "- Cases: `cases/CASE.toml` as shipped, with the type-A cell replaced by the",
-           "  calibrated seed-2 cell brought to the case's σ3 (`cases/README.md`,",
-           "  \"Calibrated cells\"); type B (Cases XI–XIII) uses the shipped, uncalibrated",
-           "  cells. Newton: the shipped defaults (`docs/model.md`), every step tested on",
-           "  the force residual ‖R‖/‖f‖ ≤ 1e-2, nothing accepted out of balance.",
+           "- Cases: `cases/CASE.toml` as shipped, with their shipped cells (\"Which cells\"",
+           "  below says why not the calibrated ones). Newton: the shipped defaults",
+           "  (`docs/model.md`), every step tested on the force residual ‖R‖/‖f‖ ≤ 1e-2,",
+           "  nothing accepted out of balance. A case run only part of the way (a first",
+           "  pass to the paper's strains of interest) says so in its line \"to ε1 = …\".",
            "- C*: the report's departure rule (`docs/model.md`, \"C* and P*\") against the",
            "  single-cell isotropic curve of the case's cell type, from 1 MPa (type A) or",
            "  10 MPa (type B), kept in `docs/campaign/iso_A/` and `iso_B/`.",
@@ -315,8 +315,8 @@ def main():
            "  compaction band (SECB), below 50° a compactive shear band (CSB). The paper's",
            "  cross bands also need both tilt signs among the bands at least half as",
            "  strong as the clearest.",
-           "- One seed (the cases' heterogeneity seed and cell seed 2): no scatter over",
-           "  seeds is measured here.", ""]
+           "- One seed (the cases' heterogeneity seed and the shipped cell, seed 1): no",
+           "  scatter over seeds is measured here.", ""]
     summary = ["## Summary", "", "| case | σ3 (MPa) | paper's band | fe2dem's clearest band | C* paper | C* fe2dem | in balance |",
                "|---|---|---|---|---|---|---|"]
     sections = ["## Case by case", ""]
