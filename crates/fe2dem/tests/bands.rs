@@ -219,3 +219,108 @@ fn mismatched_lengths_are_errors() {
     };
     assert!(detect(&f, &Options::default()).is_err());
 }
+
+/// Regression guard on real data: the ε_q field of the paper's Case XI
+/// (homogeneous dense specimen, σ3 = 10 MPa) at ε1 = 3.5 % (step 35), a
+/// 14 × 14 mesh with 2 × 2 Gauss points per element. Its one band runs
+/// corner to corner at −45° (45° to σ1), strong at both ends and dotted
+/// (alternating Gauss points) in the middle; the detector once found
+/// nothing in it.
+///
+/// Known failure, kept as the target of a fix: the strongest strip is a
+/// short +41° corner streak (score 0.34, field mean z 0.071, strength 0.27
+/// < `min_strength`), where the band bends at the specimen's edges; the
+/// dotted middle of the band runs at about −56° with strength about 0.2 (the
+/// soft threshold's Q_hi is set by the red corner streaks, so the middle's
+/// z is ~0.15–0.3). Run it with `--ignored`.
+#[test]
+#[ignore = "known failure: the detector finds no band in the real Case XI field (see doc)"]
+fn regression_real_case_xi_diagonal_band() {
+    let text = include_str!("data/xi_step_0035.csv");
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| head.iter().position(|h| *h == n).unwrap();
+    let (ix, iy, ic, iv) = (col("x"), col("y"), col("c0x"), col("eps_q"));
+    let mut f = Field {
+        cells: Some(Vec::new()),
+        ..Default::default()
+    };
+    for l in lines {
+        let v: Vec<f64> = l.split(',').map(|s| s.parse().unwrap()).collect();
+        f.points.push([v[ix], v[iy]]);
+        f.values.push(v[iv]);
+        let c = |k: usize| [v[ic + 2 * k], v[ic + 2 * k + 1]];
+        f.cells.as_mut().unwrap().push([c(0), c(1), c(2), c(3)]);
+    }
+    assert_eq!(f.points.len(), 784);
+    let b = detect(&f, &Options::default()).unwrap();
+    check(&b[..1.min(b.len())], &[-45.0], 8.0);
+}
+
+/// A band on a `14`×`14` mesh (28 × 28 Gauss points over the unit square)
+/// through the centre at `tilt`, Gaussian across (σ = 0.03, about one
+/// Gauss-point spacing), whose amplitude along the band is `along(s)` with
+/// s the distance from the centre along the axis, on a background of 5
+/// with ± `noise` uniform noise (the band's peak amplitude is 1).
+fn modulated(tilt: f64, along: impl Fn(f64, usize) -> f64, noise: f64, seed: u64) -> Field {
+    let mut f = synth(14, 1.0, 1.0, &[], 0.0, seed);
+    let mut rng = Lcg(seed);
+    let th = tilt.to_radians();
+    let spacing = 1.0 / 28.0;
+    for (p, v) in f.points.iter().zip(f.values.iter_mut()) {
+        let (dx, dy) = (p[0] - 0.5, p[1] - 0.5);
+        let d = -th.sin() * dx + th.cos() * dy;
+        let s = th.cos() * dx + th.sin() * dy;
+        // Index of the Gauss point along the band (alternates 0, 1, 0, ...).
+        let k = (s / spacing).round().rem_euclid(2.0) as usize;
+        *v = 5.0 + along(s, k) * (-0.5 * (d / 0.03).powi(2)).exp() + noise * rng.next();
+    }
+    f
+}
+
+/// (b) A dotted band: along the band its Gauss points alternate between
+/// the full amplitude and 40 % of it, like a checkerboard along the band.
+#[test]
+fn dotted_bands() {
+    for (k, tilt) in [-45.0_f64, 30.0].into_iter().enumerate() {
+        let f = modulated(
+            tilt,
+            |_, k| if k == 0 { 1.0 } else { 0.4 },
+            0.1,
+            60 + k as u64,
+        );
+        check(&detect(&f, &Options::default()).unwrap(), &[tilt], 2.0);
+    }
+}
+
+/// (c) A band strong (amplitude 1) only near its two ends, within 0.2 of
+/// the boundary along the axis, and weak (0.3) in the middle.
+#[test]
+fn band_strong_only_at_its_ends() {
+    for (k, tilt) in [-45.0_f64, 30.0].into_iter().enumerate() {
+        let half = 0.5
+            / tilt
+                .to_radians()
+                .cos()
+                .abs()
+                .max(tilt.to_radians().sin().abs());
+        let f = modulated(
+            tilt,
+            |s, _| if s.abs() > half - 0.2 { 1.0 } else { 0.3 },
+            0.1,
+            70 + k as u64,
+        );
+        check(&detect(&f, &Options::default()).unwrap(), &[tilt], 2.0);
+    }
+}
+
+/// (d) A uniform field with noise of the same amplitude as the bands of
+/// (b) and (c): no band.
+#[test]
+fn uniform_field_with_noise_has_no_band() {
+    for seed in 80..84 {
+        let f = modulated(0.0, |_, _| 0.0, 0.1, seed);
+        let b = detect(&f, &Options::default()).unwrap();
+        assert!(b.is_empty(), "seed {seed}: {b:?}");
+    }
+}

@@ -31,6 +31,19 @@
 //!    bands (a crossing's patch is symmetric about each band's axis), three
 //!    times, re-centring the strip on the fit. The major axis gives the tilt.
 //!
+//! Known limitation (tests/bands.rs, `regression_real_case_xi_diagonal_band`,
+//! ignored): a band that is not straight is missed. In the paper's Case XI
+//! at ε1 = 3.5 % the band runs corner to corner (−45° overall) but its
+//! ends bend into short +41° streaks at the specimen's edges, which hold the
+//! field's top values, and its dotted middle runs at about −56°. The best
+//! strip is then a corner streak (strength 0.27, penalised for its length)
+//! and the middle scores about 0.2, both under `min_strength`, because
+//! z is normalised by Q_hi − Q_lo and Q_hi (the 0.99 quantile) is set by the
+//! streaks. Straight dotted bands and bands strong only at their ends are
+//! found (tests `dotted_bands`, `band_strong_only_at_its_ends`); smoothing
+//! the grid over 0.5–3 Gauss-point spacings or a strip 1–2 spacings wide
+//! did not recover the XI band without breaking other tests.
+//!
 //! Angles: tilt to the horizontal, counter-clockwise positive, reported in
 //! (−90°, 90°]; σ1 is vertical, so the angle to σ1 is 90° − |tilt|.
 
