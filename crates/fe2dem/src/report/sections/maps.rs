@@ -100,34 +100,14 @@ pub(in crate::report) fn maps(w: &mut Writer, steps: &[u32], marks: &[(u32, Stri
             })
             .collect();
         for q in &MAPPED {
-            match figures::fig_maps(
-                fig_dir,
+            patch_and_smooth(
+                (md, sum, missing),
+                (run_dir, fig_dir),
                 &format!("fig07_{}", q.file),
                 q,
-                &titled,
-                marks,
-                &[],
-            ) {
-                Ok(f) => {
-                    embed(md, run_dir, &f, q.title);
-                    sum.figures.extend(f);
-                }
-                Err(e) => missing.push(format!("map of {}: {e:#}", q.column)),
-            }
-            match figures::fig_maps_smooth(
-                fig_dir,
-                &format!("fig07_{}_smooth", q.file),
-                q,
-                &titled,
-                marks,
-                &[],
-            ) {
-                Ok(f) => {
-                    embed(md, run_dir, &f, &format!("{}, smoothed", q.title));
-                    sum.figures.extend(f);
-                }
-                Err(e) => missing.push(format!("smoothed map of {}: {e:#}", q.column)),
-            }
+                (&titled, marks),
+                (q.title, "map"),
+            );
         }
         let _ = writeln!(
             md,
@@ -184,46 +164,61 @@ pub(in crate::report) fn paper_maps(
                 .map(|(f, e)| (format!("{} (paper {e} %)", strain_title(run, f.step)), f))
                 .collect();
             for q in &MAPPED[..3] {
-                match figures::fig_maps(
-                    fig_dir,
+                patch_and_smooth(
+                    (md, sum, missing),
+                    (run_dir, fig_dir),
                     &format!("fig_paper_{}", q.file),
                     q,
-                    &titled,
-                    marks,
-                    &[],
-                ) {
-                    Ok(f) => {
-                        embed(
-                            md,
-                            run_dir,
-                            &f,
-                            &format!("{} at the paper's strains", q.title),
-                        );
-                        sum.figures.extend(f);
-                    }
-                    Err(e) => missing.push(format!("paper-strain map of {}: {e:#}", q.column)),
-                }
-                match figures::fig_maps_smooth(
-                    fig_dir,
-                    &format!("fig_paper_{}_smooth", q.file),
-                    q,
-                    &titled,
-                    marks,
-                    &[],
-                ) {
-                    Ok(f) => {
-                        embed(
-                            md,
-                            run_dir,
-                            &f,
-                            &format!("{} at the paper's strains, smoothed", q.title),
-                        );
-                        sum.figures.extend(f);
-                    }
-                    Err(e) => {
-                        missing.push(format!("smoothed paper-strain map of {}: {e:#}", q.column))
-                    }
-                }
+                    (&titled, marks),
+                    (
+                        &format!("{} at the paper's strains", q.title),
+                        "paper-strain map",
+                    ),
+                );
+            }
+        }
+    }
+}
+
+/// The patch map of one quantity and, after it, its smoothed rendering
+/// (`docs/cases.md`, "Outputs"): each embedded in `report.md` with its
+/// caption (", smoothed" added), or listed as not produced, with `what` naming
+/// the map.
+fn patch_and_smooth(
+    (md, sum, missing): (
+        &mut String,
+        &mut crate::report::ReportSummary,
+        &mut Vec<String>,
+    ),
+    (run_dir, fig_dir): (&Path, &Path),
+    name: &str,
+    q: &figures::Quantity,
+    (titled, marks): (&[(String, &GaussField)], &[(u32, String)]),
+    (caption, what): (&str, &str),
+) {
+    for smooth in [false, true] {
+        let made = if smooth {
+            figures::fig_maps_smooth(fig_dir, &format!("{name}_smooth"), q, titled, marks, &[])
+        } else {
+            figures::fig_maps(fig_dir, name, q, titled, marks, &[])
+        };
+        match made {
+            Ok(f) => {
+                let c = if smooth {
+                    format!("{caption}, smoothed")
+                } else {
+                    caption.to_string()
+                };
+                embed(md, run_dir, &f, &c);
+                sum.figures.extend(f);
+            }
+            Err(e) => {
+                let w = if smooth {
+                    format!("smoothed {what}")
+                } else {
+                    what.to_string()
+                };
+                missing.push(format!("{w} of {}: {e:#}", q.column));
             }
         }
     }
