@@ -105,7 +105,8 @@ pub(in crate::report) fn maps(w: &mut Writer, steps: &[u32], marks: &[(u32, Stri
                 (run_dir, fig_dir),
                 &format!("fig07_{}", q.file),
                 q,
-                (&titled, marks),
+                &titled,
+                marks,
                 (q.title, "map"),
             );
         }
@@ -169,7 +170,8 @@ pub(in crate::report) fn paper_maps(
                     (run_dir, fig_dir),
                     &format!("fig_paper_{}", q.file),
                     q,
-                    (&titled, marks),
+                    &titled,
+                    marks,
                     (
                         &format!("{} at the paper's strains", q.title),
                         "paper-strain map",
@@ -193,7 +195,8 @@ fn patch_and_smooth(
     (run_dir, fig_dir): (&Path, &Path),
     name: &str,
     q: &figures::Quantity,
-    (titled, marks): (&[(String, &GaussField)], &[(u32, String)]),
+    titled: &[(String, &GaussField)],
+    marks: &[(u32, String)],
     (caption, what): (&str, &str),
 ) {
     for smooth in [false, true] {
