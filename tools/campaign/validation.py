@@ -304,7 +304,7 @@ def main():
            "  (`docs/model.md`), every step tested on the force residual ‖R‖/‖f‖ ≤ 1e-2,",
            "  nothing accepted out of balance. A case run only part of the way (a first",
            "  pass to the paper's strains of interest) says so in its line \"to ε1 = …\".",
-           "- C*: the report's departure rule (`docs/model.md`, \"C* and P*\") against the",
+           "- C*: the report's departure rule (`docs/model.md`, \"Drained biaxial test and C*\") against the",
            "  single-cell isotropic curve of the case's cell type, from 1 MPa (type A) or",
            "  10 MPa (type B), kept in `docs/campaign/iso_A/` and `iso_B/`.",
            f"- Verdicts: strains agree within ±{STRAIN_TOL} % (two load steps), C* within "
@@ -339,7 +339,14 @@ def main():
         if case in ("case_IV", "case_V", "case_VI", "case_VII", "case_VIII", "case_IX", "case_X") and c:
             s3 = toml["loading"]["confining_pressure"]
             cstar_points.append((c, 2 * (c - s3)))
-    out += summary + [""]
+    total = 0.0
+    for case in CASES + ["hydrostatic", "case_I_28x28"]:
+        t = os.path.join(KEEP, case, "timings.csv")
+        if os.path.isfile(t):
+            total += sum(float(r["wall_seconds"]) for r in rows(t))
+    out += summary + ["", f"The runs kept here took {total / 60:.0f} min in all on this 2-core machine "
+                      "(2 threads, shared with builds; each case's own time is in its section). "
+                      "The single-cell tests of \"Which cells\" take about a minute.", ""]
     out += ["## P* and the envelope", "", "| quantity | paper | fe2dem | verdict |", "|---|---|---|---|"]
     for ref, label in (("iso_A", "type-A single cell, isotropic knee (1 MPa start)"),
                        ("iso_B", "type-B single cell, isotropic knee (10 MPa start)")):
