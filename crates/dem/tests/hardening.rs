@@ -20,21 +20,27 @@ fn small_pack() -> Vec<u8> {
     std::fs::read(shipped("frictional_400.pack")).unwrap()
 }
 
-/// The shipped cells carry version 2 and a checksum, and still decode
-/// (their payload was carried over unchanged from version 1; version 3
-/// reads it as a bonded linear cell).
+/// The shipped cells carry version 2 (their payload carried over unchanged
+/// from version 1; version 3 reads it as a bonded linear cell) or 3 (what
+/// `rve prepare` writes now: the calibrated cells), a checksum, and still
+/// decode.
 #[test]
-fn shipped_cells_are_version_2_with_checksums() {
+fn shipped_cells_are_version_2_or_3_with_checksums() {
+    let mut versions = std::collections::BTreeSet::new();
     for e in std::fs::read_dir(shipped("")).unwrap() {
         let p = e.unwrap().path();
         if p.extension().is_some_and(|x| x == "pack") {
             let b = std::fs::read(&p).unwrap();
-            assert_eq!(&b[8..12], &2u32.to_le_bytes(), "{}", p.display());
-            let d = frame::decode_accepting(&PACK_FRAME, &[2], &b, 1 << 30).unwrap();
-            assert!(d.checked);
+            let v = u32::from_le_bytes(b[8..12].try_into().unwrap());
+            assert!(v == 2 || v == 3, "{}: version {v}", p.display());
+            versions.insert(v);
+            let d = frame::decode_accepting(&PACK_FRAME, &[v], &b, 1 << 30).unwrap();
+            assert!(d.checked, "{}", p.display());
             decode_pack(&b, "shipped").unwrap();
         }
     }
+    // Both kinds are shipped: the check reads each.
+    assert_eq!(versions.len(), 2, "{versions:?}");
 }
 
 /// Review item 1: single-bit flips in a `.pack` were read with a changed
