@@ -227,14 +227,14 @@ fn mismatched_lengths_are_errors() {
 /// (alternating Gauss points) in the middle; the detector once found
 /// nothing in it.
 ///
-/// Known failure, kept as the target of a fix: the strongest strip is a
-/// short +41° corner streak (score 0.34, field mean z 0.071, strength 0.27
-/// < `min_strength`), where the band bends at the specimen's edges; the
-/// dotted middle of the band runs at about −56° with strength about 0.2 (the
-/// soft threshold's Q_hi is set by the red corner streaks, so the middle's
-/// z is ~0.15–0.3). Run it with `--ignored`.
+/// No straight strip finds it: the strongest is a short +41° corner streak
+/// (strength 0.27 < `min_strength`), where the band bends at the
+/// specimen's edges, and the dotted middle runs at about −56°. The
+/// bent-band search (module doc, step 6) finds it as a whole. The expected
+/// tilt is the band read by hand off the map, corner to corner; the 8°
+/// tolerance is the paper's Table 3 tolerance on band angles (the band's
+/// middle alone would be −56°, outside it).
 #[test]
-#[ignore = "known failure: the detector finds no band in the real Case XI field (see doc)"]
 fn regression_real_case_xi_diagonal_band() {
     let text = include_str!("data/xi_step_0035.csv");
     let mut lines = text.lines();
@@ -255,6 +255,7 @@ fn regression_real_case_xi_diagonal_band() {
     assert_eq!(f.points.len(), 784);
     let b = detect(&f, &Options::default()).unwrap();
     check(&b[..1.min(b.len())], &[-45.0], 8.0);
+    assert!(!b[0].straight, "found as a straight strip: {b:?}");
 }
 
 /// A band on a `14`×`14` mesh (28 × 28 Gauss points over the unit square)
@@ -322,5 +323,61 @@ fn uniform_field_with_noise_has_no_band() {
         let f = modulated(0.0, |_, _| 0.0, 0.1, seed);
         let b = detect(&f, &Options::default()).unwrap();
         assert!(b.is_empty(), "seed {seed}: {b:?}");
+    }
+}
+
+/// (e) A bent band, the shape of the real Case XI band: corner to corner
+/// at −45° as a whole, its middle at −63° and weak (amplitude 0.2), its
+/// ends at −30° and strong (amplitude 1), on a background of 5
+/// with ± `noise` uniform noise. No straight strip holds enough of it
+/// (with a middle of 0.3 the −51° strip just passes); the bent-band search
+/// gives the tilt of the whole within 8° (the Table 3 tolerance; it finds
+/// −52° to −53°, the component's middle being wider than its ends).
+fn bent(noise: f64, seed: u64) -> Field {
+    let path = [[0.0, 1.0], [0.35, 0.8], [0.65, 0.2], [1.0, 0.0]];
+    let amp = [1.0, 0.2, 1.0];
+    let mut f = synth(14, 1.0, 1.0, &[], 0.0, seed);
+    let mut rng = Lcg(seed);
+    for (p, v) in f.points.iter().zip(f.values.iter_mut()) {
+        let mut band = 0.0_f64;
+        for (w, a) in path.windows(2).zip(amp) {
+            let ab = [w[1][0] - w[0][0], w[1][1] - w[0][1]];
+            let t = (((p[0] - w[0][0]) * ab[0] + (p[1] - w[0][1]) * ab[1])
+                / (ab[0] * ab[0] + ab[1] * ab[1]))
+                .clamp(0.0, 1.0);
+            let d = ((p[0] - w[0][0] - t * ab[0]).powi(2) + (p[1] - w[0][1] - t * ab[1]).powi(2))
+                .sqrt();
+            band = band.max(a * (-0.5 * (d / 0.03).powi(2)).exp());
+        }
+        *v = 5.0 + band + noise * rng.next();
+    }
+    f
+}
+
+#[test]
+fn bent_band_is_found_as_a_whole() {
+    for (k, noise) in [0.0, 0.05, 0.1].into_iter().enumerate() {
+        let b = detect(&bent(noise, 90 + k as u64), &Options::default()).unwrap();
+        check(&b, &[-45.0], 8.0);
+        assert!(
+            !b[0].straight,
+            "noise {noise}: found as a straight strip: {b:?}"
+        );
+    }
+}
+
+/// (f) Noise fields of every seed give no bent band either: the largest
+/// cluster above the 0.8 quantile stays far shorter than the specimen.
+#[test]
+fn noise_has_no_bent_band() {
+    for seed in 100..120 {
+        let f = modulated(0.0, |_, _| 0.0, 0.1, seed);
+        let b = detect(&f, &Options::default()).unwrap();
+        assert!(b.is_empty(), "seed {seed}: {b:?}");
+        let f = synth(28, 1.0, 1.0, &[], 0.5, seed);
+        assert!(
+            detect(&f, &Options::default()).unwrap().is_empty(),
+            "seed {seed}"
+        );
     }
 }

@@ -31,18 +31,26 @@
 //!    bands (a crossing's patch is symmetric about each band's axis), three
 //!    times, re-centring the strip on the fit. The major axis gives the tilt.
 //!
-//! Known limitation (tests/bands.rs, `regression_real_case_xi_diagonal_band`,
-//! ignored): a band that is not straight is missed. In the paper's Case XI
-//! at ε1 = 3.5 % the band runs corner to corner (−45° overall) but its
-//! ends bend into short +41° streaks at the specimen's edges, which hold the
-//! field's top values, and its dotted middle runs at about −56°. The best
-//! strip is then a corner streak (strength 0.27, penalised for its length)
-//! and the middle scores about 0.2, both under `min_strength`, because
-//! z is normalised by Q_hi − Q_lo and Q_hi (the 0.99 quantile) is set by the
-//! streaks. Straight dotted bands and bands strong only at their ends are
-//! found (tests `dotted_bands`, `band_strong_only_at_its_ends`); smoothing
-//! the grid over 0.5–3 Gauss-point spacings or a strip 1–2 spacings wide
-//! did not recover the XI band without breaking other tests.
+//! 6. **Bent bands** (only when steps 3–4 find no straight band): a band
+//!    that is not straight scores low in every straight strip. In the
+//!    paper's Case XI at ε1 = 3.5 % the band runs corner to corner (−45° as
+//!    a whole), but its ends bend into short +41° streaks at the specimen's
+//!    edges, which hold the field's top values, and its dotted middle runs
+//!    at about −56°; the best strip is a corner streak at strength 0.27.
+//!    Such a band is read as a human reads the map: the nodes at or above
+//!    the `ridge_quantile` (0.8) quantile are grouped into 8-connected
+//!    components on the grid, and the largest is a band if it is long
+//!    (extent along its principal axis ≥ `ridge_span` × the specimen's
+//!    smaller side), slender (principal-axis length ratio ≥
+//!    `ridge_elongation`) and not the background (≤ `ridge_max_fraction` of
+//!    the specimen). Its tilt is the principal axis, its width the FWHM of
+//!    a Gaussian with the component's cross-axis spread, and its strength
+//!    the mean z over the component above the field mean, as for a strip,
+//!    at least `ridge_min_strength` (0.2; the XI band scores 0.28).
+//!    It is marked `straight: false`. Noise does not pass: at 20 % of the
+//!    nodes above the threshold, well under the 8-connected site
+//!    percolation threshold (≈ 0.41), clusters stay a few spacings long.
+//!    Crossing bands are left to the strips (a cross is not slender).
 //!
 //! Angles: tilt to the horizontal, counter-clockwise positive, reported in
 //! (−90°, 90°]; σ1 is vertical, so the angle to σ1 is 90° − |tilt|.
@@ -83,6 +91,19 @@ pub struct Options {
     /// Smallest contrast (Q_hi − median) / max(|Q_hi|, |median|) of a
     /// field with bands.
     pub min_contrast: f64,
+    /// Threshold quantile of the bent-band search (step 6).
+    pub ridge_quantile: f64,
+    /// Smallest extent of a bent band along its axis, in units of the
+    /// specimen's smaller side.
+    pub ridge_span: f64,
+    /// Smallest ratio of a bent band's principal-axis lengths.
+    pub ridge_elongation: f64,
+    /// Largest fraction of the specimen's nodes in a bent band.
+    pub ridge_max_fraction: f64,
+    /// Smallest strength of a bent band (lower than `min_strength`: its
+    /// mean z runs over the whole component, edges down to the threshold
+    /// included, where a strip's runs over its three-bin core).
+    pub ridge_min_strength: f64,
 }
 
 impl Default for Options {
@@ -98,6 +119,11 @@ impl Default for Options {
             rel_strength: 0.35,
             min_strength: 0.3,
             min_contrast: 0.05,
+            ridge_quantile: 0.8,
+            ridge_span: 0.8,
+            ridge_elongation: 3.0,
+            ridge_max_fraction: 0.3,
+            ridge_min_strength: 0.2,
         }
     }
 }
@@ -115,6 +141,9 @@ pub struct Band {
     pub width: f64,
     /// Mean normalised field along the band above the field mean (0–1).
     pub strength: f64,
+    /// Found as a straight strip (steps 3–5); false for a bent band
+    /// (step 6), whose tilt is that of the band as a whole.
+    pub straight: bool,
 }
 
 impl Band {
@@ -198,6 +227,8 @@ fn in_quad(p: [f64; 2], q: &[[f64; 2]; 4]) -> bool {
 struct Grid {
     pos: Vec<[f64; 2]>,
     val: Vec<f64>,
+    nx: usize,
+    ny: usize,
     h: f64,
     short_side: f64,
 }
@@ -293,6 +324,8 @@ fn resample(field: &Field, n: usize) -> Result<Grid, String> {
     Ok(Grid {
         pos,
         val,
+        nx,
+        ny,
         h: hx.max(hy),
         short_side: w.min(hgt),
     })
@@ -518,7 +551,96 @@ pub fn detect(field: &Field, opts: &Options) -> Result<Vec<Band>, String> {
             centre,
             width: l.half,
             strength: strengths[i],
+            straight: true,
         });
     }
+    if bands.is_empty()
+        && let Some(b) = bent_band(&g, &z0, &active, opts)
+    {
+        bands.push(b);
+    }
     Ok(bands)
+}
+
+/// Step 6: the largest 8-connected component of the nodes at or above the
+/// `ridge_quantile` quantile, if it is a long slender band.
+fn bent_band(g: &Grid, z0: &[f64], active: &[usize], opts: &Options) -> Option<Band> {
+    let vals: Vec<f64> = active.iter().map(|&k| g.val[k]).collect();
+    let t = quantile(&vals, opts.ridge_quantile)?;
+    let above = |k: usize| g.val[k].is_finite() && g.val[k] >= t;
+    let mut label = vec![usize::MAX; g.val.len()];
+    let mut best: Vec<usize> = Vec::new();
+    let mut stack = Vec::new();
+    for &start in active {
+        if label[start] != usize::MAX || !above(start) {
+            continue;
+        }
+        let mut comp = vec![start];
+        label[start] = start;
+        stack.push(start);
+        while let Some(k) = stack.pop() {
+            let (i, j) = ((k % g.nx) as isize, (k / g.nx) as isize);
+            for dj in -1..=1_isize {
+                for di in -1..=1_isize {
+                    let (ii, jj) = (i + di, j + dj);
+                    if ii < 0 || jj < 0 || ii >= g.nx as isize || jj >= g.ny as isize {
+                        continue;
+                    }
+                    let m = jj as usize * g.nx + ii as usize;
+                    if label[m] == usize::MAX && above(m) {
+                        label[m] = start;
+                        comp.push(m);
+                        stack.push(m);
+                    }
+                }
+            }
+        }
+        if comp.len() > best.len() {
+            best = comp;
+        }
+    }
+    let n = best.len() as f64;
+    if best.len() < 16 || n > opts.ridge_max_fraction * active.len() as f64 {
+        return None;
+    }
+    let c = best.iter().fold([0.0; 2], |c, &k| {
+        [c[0] + g.pos[k][0] / n, c[1] + g.pos[k][1] / n]
+    });
+    let (mut cxx, mut cyy, mut cxy) = (0.0, 0.0, 0.0);
+    for &k in &best {
+        let (dx, dy) = (g.pos[k][0] - c[0], g.pos[k][1] - c[1]);
+        cxx += dx * dx / n;
+        cyy += dy * dy / n;
+        cxy += dx * dy / n;
+    }
+    let th = 0.5 * (2.0 * cxy).atan2(cxx - cyy);
+    let mid = 0.5 * (cxx + cyy);
+    let rad = (0.25 * (cxx - cyy).powi(2) + cxy * cxy).sqrt();
+    let (l1, l2) = (mid + rad, (mid - rad).max(0.0));
+    let d = [th.cos(), th.sin()];
+    let (mut s0, mut s1) = (f64::INFINITY, f64::NEG_INFINITY);
+    for &k in &best {
+        let s = (g.pos[k][0] - c[0]) * d[0] + (g.pos[k][1] - c[1]) * d[1];
+        s0 = s0.min(s);
+        s1 = s1.max(s);
+    }
+    let span = s1 - s0 + g.h;
+    if span < opts.ridge_span * g.short_side || l1 < opts.ridge_elongation.powi(2) * l2 {
+        return None;
+    }
+    let zbar = active.iter().map(|&a| z0[a]).sum::<f64>() / active.len() as f64;
+    let zc = best.iter().map(|&k| z0[k]).sum::<f64>() / n;
+    let strength = zc - zbar;
+    if strength < opts.ridge_min_strength {
+        return None;
+    }
+    let tilt = wrap_tilt(th.to_degrees());
+    Some(Band {
+        tilt_deg: tilt,
+        to_sigma1_deg: 90.0 - tilt.abs(),
+        centre: c,
+        width: (2.0 * (2.0 * 2f64.ln()).sqrt() * l2.sqrt()).max(g.h),
+        strength,
+        straight: false,
+    })
 }

@@ -12,7 +12,8 @@
 //! - `p_star` (hydrostatic runs) and `c_star` (the others), with
 //!   `onset_rule` naming the rule used;
 //! - `bands`: every band at every output step, `{step, eps1, field,
-//!   tilt_deg, angle_to_sigma1_deg, strength, width, centre}`;
+//!   tilt_deg, angle_to_sigma1_deg, strength, width, centre, straight}`
+//!   (`straight` false: a bent band, its tilt that of the band as a whole);
 //! - `clearest_band`, `band_at_paper_strain` (same fields) and
 //!   `paper_strain`; `tilt_drift` (`first_eps1`, `first_tilt_deg`,
 //!   `last_eps1`, `last_tilt_deg`, `min_tilt_deg`, `max_tilt_deg`);
@@ -47,6 +48,7 @@ pub fn report_json(run: &RunDir, st: &Stages, on: &Onset, tl: &Timeline) -> Valu
             "strength": num(r.strength),
             "width": num(r.width),
             "centre": [num(r.centre[0]), num(r.centre[1])],
+            "straight": r.straight,
         })
     };
     let opt_band = |r: Option<super::timeline::BandRow>| r.as_ref().map_or(Value::Null, band);

@@ -302,10 +302,11 @@ pub(super) fn timeline_section(md: &mut String, tl: &timeline::Timeline) {
     };
     let row = |r: &timeline::BandRow| {
         format!(
-            "{} | {:.2} | {} | {:.1} | {:.1} | {:.2} | {:.4}",
+            "{} | {:.2} | {}{} | {:.1} | {:.1} | {:.2} | {:.4}",
             r.step,
             pct(r.eps1),
             r.field,
+            if r.straight { "" } else { " (bent band)" },
             r.tilt_deg,
             r.angle_to_sigma1_deg,
             r.strength,

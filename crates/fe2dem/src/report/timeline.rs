@@ -47,6 +47,8 @@ pub struct BandRow {
     pub width: f64,
     /// A point on the band axis (m).
     pub centre: [f64; 2],
+    /// A straight strip (false: a bent band, tilt of the band as a whole).
+    pub straight: bool,
 }
 
 impl BandRow {
@@ -60,6 +62,7 @@ impl BandRow {
             strength: b.strength,
             width: b.width,
             centre: b.centre,
+            straight: b.straight,
         }
     }
 }
@@ -233,6 +236,7 @@ mod tests {
             strength,
             width: 0.003,
             centre: [0.025, 0.025],
+            straight: true,
         }
     }
 
