@@ -110,7 +110,8 @@ def band_name(b):
         kind = "shear-enhanced compaction band"
     else:
         kind = "compactive shear band"
-    return f"{kind} ({b['field']}, {a:.0f}° to σ1)"
+    bent = ", bent" if b.get("straight") is False else ""
+    return f"{kind} ({b['field']}{bent}, {a:.0f}° to σ1)"
 
 
 def kind_of(b):
@@ -315,6 +316,9 @@ def main():
            "  compaction band (SECB), below 50° a compactive shear band (CSB). The paper's",
            "  cross bands also need both tilt signs among the bands at least half as",
            "  strong as the clearest.",
+           "- Bands are straight strips of the field; where no strip passes, a long,",
+           "  slender connected cluster of its top 20 % is a \"bent\" band, with the tilt",
+           "  of the band as a whole (`crates/fe2dem/src/report/bands.rs`, step 6).",
            "- One seed (the cases' heterogeneity seed and the shipped cell, seed 1): no",
            "  scatter over seeds is measured here.", ""]
     summary = ["## Summary", "", "| case | σ3 (MPa) | paper's band | fe2dem's clearest band | C* paper | C* fe2dem | in balance |",
