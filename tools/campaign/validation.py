@@ -114,6 +114,12 @@ def band_name(b):
     return f"{kind} ({b['field']}{bent}, {a:.0f}° to σ1)"
 
 
+def angle_diff(a, b):
+    """Smallest difference between two line angles (degrees, 0-90)."""
+    d = (a - b) % 180.0
+    return min(d, 180.0 - d)
+
+
 def kind_of(b):
     """The kind alone, from a band's angle to sigma1 (the rule of band_name)."""
     a = b["angle_to_sigma1_deg"]
@@ -147,11 +153,15 @@ def pattern_verdict(p, js):
     ours = kind_of(cb)
     ok = ours in want
     if "cross" in p.get("band", ""):
+        # Two families: strong bands of both tilt signs, at least 20 degrees
+        # apart (the detector's smallest separation of two bands), at one
+        # output step (a band whose tilt drifts through 0 is one family).
         strong = [b for b in js.get("bands", []) if b["strength"] >= 0.5 * cb["strength"]]
-        signs = {b["tilt_deg"] >= 0 for b in strong}
-        cross = len(signs) == 2
+        cross = any(a["step"] == b["step"] and (a["tilt_deg"] >= 0) != (b["tilt_deg"] >= 0)
+                    and angle_diff(a["tilt_deg"], b["tilt_deg"]) >= 20.0
+                    for a in strong for b in strong)
         return (("agrees" if ok and cross else "**differs**")
-                + f" (clearest {ours}; {'both' if cross else 'one'} tilt sign(s) among the strong bands)")
+                + f" (clearest {ours}; {'two band families' if cross else 'one band family'} at one step)")
     return ("agrees" if ok else "**differs**") + f" (clearest {ours}, paper {'/'.join(sorted(want))})"
 
 
@@ -388,8 +398,8 @@ def main():
            "- Band names from the clearest band's angle to σ1: ≥ 75° a compaction band",
            "  (CB; the paper's compaction fronts count as CB), 50–75° a shear-enhanced",
            "  compaction band (SECB), below 50° a compactive shear band (CSB). The paper's",
-           "  cross bands also need both tilt signs among the bands at least half as",
-           "  strong as the clearest.",
+           "  cross bands also need two families at one output step: bands of both tilt",
+           "  signs, at least 20° apart, each at least half as strong as the clearest.",
            "- Bands are straight strips of the field; where no strip passes, a long,",
            "  slender connected cluster of its top 20 % is a \"bent\" band, with the tilt",
            "  of the band as a whole (`crates/fe2dem/src/report/bands.rs`, step 6).",
