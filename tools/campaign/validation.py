@@ -361,12 +361,14 @@ def seed_scatter():
             p = js.get("paper") or {}
             st = js["stages"]
             ps = open(pf).read().split(":")[-1].strip() if os.path.isfile(pf) else "none"
-            ps = "–" if ps == "none" else f"{float(ps) / 1e6:.1f} MPa"
+            ps = "none by 40 MPa" if ps.startswith("none") else f"{float(ps) / 1e6:.1f} MPa"
             c = js.get("c_star")
             if c:
                 cs.append(c / 1e6)
             _, ok = equilibrium(g, toml)
-            out.append(f"| {case[5:]} | {seed} | {float(g[0]['porosity']):.3f} | {ps} | "
+            short = float(g[-1]["eps1"]) < toml["loading"]["axial_strain"] - 1e-6
+            to = f" (stopped at {pct(float(g[-1]['eps1']))})" if short else ""
+            out.append(f"| {case[5:]} | {seed}{to} | {float(g[0]['porosity']):.3f} | {ps} | "
                        f"{pct(st['yield_strain'])}, {mpa(st['yield_q'])} | {mpa(c)} "
                        f"({p.get('c_star_mpa') or '–'}) | {band_name(js.get('clearest_band'))} | "
                        f"{'yes' if ok else '**no**'} |")
