@@ -24,6 +24,7 @@
 # own cell of the paper's recipe and show no C* (docs/validation.md, "Which
 # cells").
 set -euo pipefail
+. "$(dirname "$0")/lib.sh"
 F=${FE2DEM:-target/release/fe2dem}
 RUNS=${1:?usage: tools/campaign/run.sh RUNS_DIR [CASE ...]}
 shift
@@ -70,15 +71,9 @@ for c in "${CASES[@]}"; do
     sed -E -e "s#^packing = \"cells/#packing = \"$ROOT/cases/cells/#" "$src" > "$toml"
   fi
   grep -q "^packing = \"/" "$toml" || { echo "$src: packing line not rewritten" >&2; exit 2; }
-  if [ -n "${AXIAL_STRAIN:-}" ]; then
-    sed -i -E "s/^axial_strain = [0-9.e-]+/axial_strain = $AXIAL_STRAIN/" "$toml"
-  fi
+  set_strain "$toml"
   out="$RUNS/$c"
-  if [ -f "$out/run.log" ]; then resume=--resume; else resume=; fi
-  echo "== $c ($(date -u +%H:%M:%S))"
-  /usr/bin/time -f "$c: %e s wall %U s user" "$F" run "$toml" --out "$out" $resume \
-    --no-report -v ${THREADS:-} > "$RUNS/$c.log" 2>&1 || { echo "$c: run failed (see $RUNS/$c.log)"; tail -3 "$RUNS/$c.log"; continue; }
-  tail -1 "$RUNS/$c.log"
+  run_case "$c" "$toml" "$out" || continue
   hyd=
   case $(grep -m1 '^packing' "$toml") in
     *"/B_"*) hyd="--hydrostatic $KEEP/iso_B/curve.csv" ;;
@@ -86,7 +81,5 @@ for c in "${CASES[@]}"; do
   esac
   "$F" report "$out" $hyd > "$RUNS/$c.report.log" 2>&1 || { echo "$c: report failed"; continue; }
   keep="$KEEP/$c"
-  mkdir -p "$keep"
-  cp "$out/report.json" "$out/report.md" "$out/global.csv" "$out/case.toml" "$out/timings.csv" "$keep/"
-  cp "$out/figures/fig06_q_N.png" "$keep/" 2>/dev/null || true
+  keep_results "$out" "$keep"
 done

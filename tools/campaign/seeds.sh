@@ -12,6 +12,7 @@
 # AXIAL_STRAIN=e runs to e instead of the case's own strain; FE2DEM and
 # THREADS as in run.sh. A seed whose run folder exists is resumed.
 set -euo pipefail
+. "$(dirname "$0")/lib.sh"
 F=${FE2DEM:-target/release/fe2dem}
 RUNS=${1:?usage: tools/campaign/seeds.sh RUNS_DIR CASE SEED ...}
 CASE=${2:?usage: tools/campaign/seeds.sh RUNS_DIR CASE SEED ...}
@@ -41,20 +42,12 @@ for s in "$@"; do
   name="${CASE}_s$s"
   toml="$RUNS/$name.toml"
   sed -E "s#^packing = \"cells/[^\"]*\"#packing = \"$(realpath "$cell")\"#" "$src" > "$toml"
-  if [ -n "${AXIAL_STRAIN:-}" ]; then
-    sed -i -E "s/^axial_strain = [0-9.e-]+/axial_strain = $AXIAL_STRAIN/" "$toml"
-  fi
+  set_strain "$toml"
   out="$RUNS/$name"
-  if [ -f "$out/run.log" ]; then resume=--resume; else resume=; fi
-  echo "== $name ($(date -u +%H:%M:%S))"
-  /usr/bin/time -f "$name: %e s wall %U s user" "$F" run "$toml" --out "$out" $resume \
-    --no-report -v ${THREADS:-} > "$RUNS/$name.log" 2>&1 || { echo "$name: run failed (see $RUNS/$name.log)"; tail -3 "$RUNS/$name.log"; continue; }
-  tail -1 "$RUNS/$name.log"
+  run_case "$name" "$toml" "$out" || continue
   "$F" report "$out" --hydrostatic "$ref/curve.csv" > "$RUNS/$name.report.log" 2>&1 || { echo "$name: report failed"; continue; }
   keep="docs/campaign/seeds/$name"
-  mkdir -p "$keep"
-  cp "$out/report.json" "$out/report.md" "$out/global.csv" "$out/case.toml" "$out/timings.csv" "$keep/"
+  keep_results "$out" "$keep"
   cp "$ref/curve.csv" "$keep/iso_curve.csv"
   tail -1 "$ref.log" > "$keep/iso_p_star.txt"
-  cp "$out/figures/fig06_q_N.png" "$keep/" 2>/dev/null || true
 done
