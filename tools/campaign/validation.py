@@ -239,6 +239,8 @@ def case_section(case, data, out):
             out.append(f"| {label} (Table 3) | {p[key]:.0f}° | "
                        f"{'–' if t is None else f'{t:.0f}° (the strongest band of that sign)'} | "
                        f"{verdict_angle(p[key], t)} |")
+    fields = js.get("band_fields") or ["eps_q", "eps_v"]
+    out.append(f"| fields searched for bands | ε_v, ε_q, θ̄ | {', '.join(fields)} | – |")
     d = js.get("tilt_drift")
     if d:
         out.append(f"| band tilt over the run | – | {d['first_tilt_deg']:.0f}° at "
@@ -405,6 +407,11 @@ def main():
            "- Bands are straight strips of the field; where no strip passes, a long,",
            "  slender connected cluster of its top 20 % is a \"bent\" band, with the tilt",
            "  of the band as a whole (`crates/fe2dem/src/report/bands.rs`, step 6).",
+           "- Fields searched: ε_q and ε_v; since session 12 also the mean particle",
+           "  rotation θ̄ (the paper's Figs. 12 and 15) as θ̄ (`theta_ccw`) and as −θ̄",
+           "  (`theta_cw`), since the two families of a cross turn their disks in",
+           "  opposite senses. Cases whose kept report predates it were searched in ε_q",
+           "  and ε_v only; each case's table says which fields its report searched.",
            "- One seed (the cases' heterogeneity seed and the shipped cell, seed 1): no",
            "  scatter over seeds is measured here.", ""]
     summary = ["## Summary", "", "| case | σ3 (MPa) | paper's band | fe2dem's clearest band | C* paper | C* fe2dem | in balance |",

@@ -381,3 +381,36 @@ fn noise_has_no_bent_band() {
         );
     }
 }
+
+/// The rotation field θ̄ of a cross pattern (the paper's Fig. 12): the two
+/// families shear in opposite senses, so one is a ridge of θ̄ and the other
+/// a trough. Searched as θ̄ the detector finds the ridge alone, as −θ̄ the
+/// trough alone (each within 2°), which is why the report searches θ̄ both
+/// ways (`theta_ccw`, `theta_cw`). A trough is not a band of θ̄ itself: the
+/// detector looks at the top of a field's range.
+#[test]
+fn a_cross_in_the_rotation_field_is_one_band_each_way() {
+    for (k, (ridge, trough)) in [(-32.0, 49.0), (-26.0, 21.0), (40.0, -38.0)]
+        .into_iter()
+        .enumerate()
+    {
+        let up = Truth {
+            tilt: ridge,
+            through: [0.5, 0.5],
+            sigma: 0.035,
+            amp: 1.0,
+        };
+        let down = Truth {
+            tilt: trough,
+            through: [0.45, 0.55],
+            sigma: 0.035,
+            amp: -0.8,
+        };
+        let theta = synth(14, 1.0, 1.0, &[up, down], 0.05, 30 + k as u64);
+        let ccw = detect(&theta, &Options::default()).unwrap();
+        check(&ccw, &[ridge], 2.0);
+        let mut cw = theta.clone();
+        cw.values.iter_mut().for_each(|v| *v = -*v);
+        check(&detect(&cw, &Options::default()).unwrap(), &[trough], 2.0);
+    }
+}

@@ -275,6 +275,8 @@ fn every_figure_of_a_tiny_run_and_identical_regeneration() {
         ("fig09_p_porosity".into(), (900, 380)),
         ("bands_eps_q".into(), (530, 470)),
         ("bands_eps_v".into(), (530, 470)),
+        ("bands_theta_ccw".into(), (530, 470)),
+        ("bands_theta_cw".into(), (530, 470)),
         ("fig17_gamma_eps_v".into(), (1800, 380)),
         ("fig18_paths".into(), (2700, 380)),
         ("fig19_fabric_debond".into(), (2700, 380)),
@@ -368,6 +370,10 @@ fn every_figure_of_a_tiny_run_and_identical_regeneration() {
     assert!(
         (js["c_star"].as_f64().unwrap() / 1e6 - 22.5).abs() <= 1.0,
         "{js}"
+    );
+    assert_eq!(
+        js["band_fields"],
+        serde_json::json!(["eps_q", "eps_v", "theta_ccw", "theta_cw"])
     );
     let bands = js["bands"].as_array().unwrap();
     let steps: std::collections::BTreeSet<u64> =

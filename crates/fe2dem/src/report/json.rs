@@ -77,6 +77,7 @@ pub fn report_json(run: &RunDir, st: &Stages, on: &Onset, tl: &Timeline) -> Valu
         "p_star": if on.hydro { p.clone() } else { Value::Null },
         "c_star": if on.hydro { Value::Null } else { p },
         "onset_rule": on.rule,
+        "band_fields": super::timeline::FIELDS,
         "bands": tl.rows.iter().map(band).collect::<Vec<_>>(),
         "clearest_band": opt_band(tl.clearest),
         "clearest_band_family": tl.family.iter().map(band).collect::<Vec<_>>(),

@@ -293,7 +293,7 @@ pub(super) fn table2_section(
 pub(super) fn timeline_section(md: &mut String, tl: &timeline::Timeline) {
     let _ = writeln!(
         md,
-        "Bands searched at every output step ({} steps, ε_q and ε_v).\n",
+        "Bands searched at every output step ({} steps, ε_q, ε_v and θ̄ both ways).\n",
         tl.steps.len()
     );
     let Some(c) = tl.clearest else {
@@ -389,7 +389,9 @@ mean of their two corners); each element is drawn as 6 × 6 sub-quads, each with
 interpolant of the nodal values at its centre, on the deformed Q8 map. The colour bar is the \
 patch map's; extrapolated values beyond it are clamped. The mesh is read from the Gauss file \
 (`element` column, the shared sub-cell corners).\n\
-- **Bands over the run**: the detector below at every output step on ε_q and ε_v; the clearest \
+- **Bands over the run**: the detector below at every output step on ε_q, ε_v and the mean \
+particle rotation θ̄ (the paper's Figs. 12 and 15), searched as θ̄ (`theta_ccw`) and as −θ̄ \
+(`theta_cw`), since the two families of a cross pattern turn their disks in opposite senses; the clearest \
 band is the detection of largest strength; its family is, at each step, the band of the same \
 field within 15° of its tilt; the band at the paper's strain is the strongest band of the output \
 step within 0.3 % of it.\n\

@@ -12,7 +12,8 @@
 //!   hydrostatic run) marked;
 //! - bands at every output step ([`timeline`]): the clearest band, its
 //!   tilt drift and the band at the paper's strain in report.md;
-//!   `bands_eps_q`, `bands_eps_v`: the field of the clearest band's step with
+//!   `bands_eps_q`, `bands_eps_v`, `bands_theta_ccw`, `bands_theta_cw`: the
+//!   field of the clearest band's step (θ̄ for both of its signs) with
 //!   the detected band axes ([`bands`]), their tilts (Table 3);
 //! - `fig_paper_*`: the contour maps at the strains of the paper's own
 //!   figures (Figs. 7, 8, 10, 14), where the case is one of Table 2, and

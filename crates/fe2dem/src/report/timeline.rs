@@ -1,5 +1,12 @@
 //! Bands over the whole run: the detector of [`super::bands`] at every
-//! output step, on ε_q and on ε_v, and what the report says of them.
+//! output step, on ε_q, on ε_v and on the mean particle rotation θ̄ (the
+//! field of the paper's Figs. 12 and 15), and what the report says of them.
+//!
+//! θ̄ is searched twice, as `theta_ccw` (θ̄) and as `theta_cw` (−θ̄): the two
+//! families of a cross pattern shear in opposite senses, so their disks
+//! turn in opposite directions, and each family is the top of one of the
+//! two fields. Searched as one field, the weaker family would sit at the
+//! bottom of the range, where the detector does not look.
 //!
 //! - **Clearest band**: the detection with the largest strength over all
 //!   steps and both fields (the earlier step on a tie).
@@ -35,7 +42,7 @@ pub struct BandRow {
     pub step: u32,
     /// ε1 of that step (NaN if global.csv lacks it; written as null).
     pub eps1: f64,
-    /// `eps_q` or `eps_v`.
+    /// One of [`FIELDS`].
     pub field: &'static str,
     /// Tilt to the horizontal (degrees, CCW positive).
     pub tilt_deg: f64,
@@ -105,14 +112,24 @@ pub struct Timeline {
     pub problems: Vec<String>,
 }
 
-/// The two fields searched.
-pub const FIELDS: [&str; 2] = ["eps_q", "eps_v"];
+/// The fields searched: two strain measures and the rotation both ways.
+pub const FIELDS: [&str; 4] = ["eps_q", "eps_v", "theta_ccw", "theta_cw"];
 
-/// Bands of one field file.
+/// The values of a searched field: a column of the Gauss file, or θ̄ with
+/// either sign.
+fn field_values(f: &GaussField, field: &str) -> anyhow::Result<Vec<f64>> {
+    Ok(match field {
+        "theta_ccw" => f.values("theta")?,
+        "theta_cw" => f.values("theta")?.into_iter().map(|v| -v).collect(),
+        column => f.values(column)?,
+    })
+}
+
+/// Bands of one field file (`column`: one of [`FIELDS`], or any column).
 pub fn detect(f: &GaussField, column: &str) -> anyhow::Result<Vec<Band>> {
     let field = bands::Field {
         points: f.points.clone(),
-        values: f.values(column)?,
+        values: field_values(f, column)?,
         cells: Some(f.cells.clone()),
     };
     bands::detect(&field, &bands::Options::default())

@@ -2,22 +2,21 @@
 //! step, with the detected axes drawn (Table 3).
 
 use super::Writer;
-use crate::report::bands::{self, Band};
 use crate::report::figures::{self, MAPPED};
 use crate::report::markdown::{embed, strain_title, timeline_section};
 use crate::report::reader::GaussField;
-use crate::report::timeline::Timeline;
+use crate::report::timeline::{self, FIELDS, Timeline};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-fn detect_bands(f: &GaussField, column: &str) -> anyhow::Result<Vec<Band>> {
-    let field = bands::Field {
-        points: f.points.clone(),
-        values: f.values(column)?,
-        cells: Some(f.cells.clone()),
-    };
-    bands::detect(&field, &bands::Options::default())
-        .map_err(|e| anyhow::anyhow!("{}: {e}", f.table.path.display()))
+/// The map drawn under each searched field's band axes (an index of
+/// [`MAPPED`]): θ̄ itself for both of its signs.
+fn map_of(field: &str) -> usize {
+    match field {
+        "eps_v" => 0,
+        "eps_q" => 1,
+        _ => 3,
+    }
 }
 
 /// Table 3; returns the field of the clearest band's step (else the last
@@ -43,8 +42,9 @@ pub(in crate::report) fn table3(
             "Every band of the clearest band's output step ({}).\n\n| field | band | tilt to horizontal (deg) | angle to σ1 (deg) | width | strength |\n|---|---|---|---|---|---|",
             strain_title(run, f.step)
         );
-        for (col, qk) in [("eps_q", 1), ("eps_v", 0)] {
-            match detect_bands(f, col) {
+        for col in FIELDS {
+            let qk = map_of(col);
+            match timeline::detect(f, col) {
                 Ok(b) => {
                     if b.is_empty() {
                         let _ = writeln!(md, "| {col} | none found | – | – | – | – |");
@@ -79,7 +79,7 @@ pub(in crate::report) fn table3(
             }
         }
         md.push('\n');
-        for col in ["eps_q", "eps_v"] {
+        for col in FIELDS {
             let f: Vec<PathBuf> = sum
                 .figures
                 .iter()
