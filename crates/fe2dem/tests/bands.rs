@@ -414,3 +414,47 @@ fn a_cross_in_the_rotation_field_is_one_band_each_way() {
         check(&detect(&cw, &Options::default()).unwrap(), &[trough], 2.0);
     }
 }
+
+/// A strip along the bottom platen (the axis within one and a half elements of the
+/// edge) is told from a band through the specimen: the θ̄ search leaves
+/// such strips out ([`Band::along_an_end`]).
+#[test]
+fn a_strip_along_a_platen_is_not_a_band_through_the_specimen() {
+    // 14 elements over a height of 1: one element is 1/14 ≈ 0.071.
+    let edge = Truth {
+        tilt: -1.0,
+        through: [0.5, 0.03],
+        sigma: 0.03,
+        amp: 1.0,
+    };
+    let f = synth(14, 1.0, 1.0, &[edge], 0.0, 51);
+    let b = detect(&f, &Options::default()).unwrap();
+    check(&b, &[-1.0], 2.0);
+    assert!(b[0].along_an_end(&f), "{b:?}");
+    let top = Truth {
+        tilt: 2.0,
+        through: [0.5, 0.96],
+        sigma: 0.03,
+        amp: 1.0,
+    };
+    let f = synth(14, 1.0, 1.0, &[top], 0.0, 52);
+    let b = detect(&f, &Options::default()).unwrap();
+    assert!(b[0].along_an_end(&f), "{b:?}");
+    // Through the specimen: a horizontal band two elements up, and tilted
+    // bands that start near a corner, are bands.
+    for (k, (tilt, y)) in [(0.0, 0.16), (-45.0, 0.5), (30.0, 0.3), (-12.0, 0.12)]
+        .into_iter()
+        .enumerate()
+    {
+        let t = Truth {
+            tilt,
+            through: [0.5, y],
+            sigma: 0.03,
+            amp: 1.0,
+        };
+        let f = synth(14, 1.0, 1.0, &[t], 0.0, 60 + k as u64);
+        let b = detect(&f, &Options::default()).unwrap();
+        check(&b, &[tilt], 2.0);
+        assert!(!b[0].along_an_end(&f), "tilt {tilt} at y {y}: {b:?}");
+    }
+}

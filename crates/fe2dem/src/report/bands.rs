@@ -147,6 +147,53 @@ pub struct Band {
 }
 
 impl Band {
+    /// Whether the band's axis runs within one and a half elements (three
+    /// Gauss sub-cells: the end row of elements and the half-width of a band
+    /// one element wide) of the bottom or the top of `field` over its whole
+    /// length: a strip along a platen, not a band through the specimen. The
+    /// sub-cell height is the median one (without cells, the height over
+    /// √(points)).
+    pub fn along_an_end(&self, field: &Field) -> bool {
+        let mut ys: Vec<f64> = match &field.cells {
+            Some(c) => c.iter().flatten().map(|p| p[1]).collect(),
+            None => field.points.iter().map(|p| p[1]).collect(),
+        };
+        let xs: Vec<f64> = match &field.cells {
+            Some(c) => c.iter().flatten().map(|p| p[0]).collect(),
+            None => field.points.iter().map(|p| p[0]).collect(),
+        };
+        if ys.is_empty() {
+            return false;
+        }
+        let fold = |v: &[f64]| {
+            v.iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                    (a.min(x), b.max(x))
+                })
+        };
+        let (x0, x1) = fold(&xs);
+        let (y0, y1) = fold(&ys);
+        let sub = match &field.cells {
+            Some(c) => {
+                ys = c
+                    .iter()
+                    .map(|q| fold(&q.map(|p| p[1])))
+                    .map(|(a, b)| b - a)
+                    .collect();
+                ys.sort_by(f64::total_cmp);
+                ys[ys.len() / 2]
+            }
+            None => (y1 - y0) / (field.points.len() as f64).sqrt(),
+        };
+        let edge = 3.0 * sub;
+        match self.segment_in([x0, y0], [x1, y1]) {
+            Some((a, b)) => {
+                (a[1] - y0 < edge && b[1] - y0 < edge) || (y1 - a[1] < edge && y1 - b[1] < edge)
+            }
+            None => false,
+        }
+    }
+
     /// The band axis clipped to a box: two end points, or None.
     pub fn segment_in(&self, lo: [f64; 2], hi: [f64; 2]) -> Option<([f64; 2], [f64; 2])> {
         let t = self.tilt_deg.to_radians();

@@ -126,14 +126,23 @@ fn field_values(f: &GaussField, field: &str) -> anyhow::Result<Vec<f64>> {
 }
 
 /// Bands of one field file (`column`: one of [`FIELDS`], or any column).
+/// In θ̄ a strip along a platen ([`Band::along_an_end`]) is left out: in
+/// the campaign's runs the bottom row of elements turns apart from the rest
+/// (Cases IV and XIII at 3 %, the only θ̄ bands of their sense), where
+/// neither strain field has a band, and the paper's θ̄ bands cross the
+/// specimen.
 pub fn detect(f: &GaussField, column: &str) -> anyhow::Result<Vec<Band>> {
     let field = bands::Field {
         points: f.points.clone(),
         values: field_values(f, column)?,
         cells: Some(f.cells.clone()),
     };
-    bands::detect(&field, &bands::Options::default())
-        .map_err(|e| anyhow::anyhow!("{}: {e}", f.table.path.display()))
+    let mut found = bands::detect(&field, &bands::Options::default())
+        .map_err(|e| anyhow::anyhow!("{}: {e}", f.table.path.display()))?;
+    if column.starts_with("theta") {
+        found.retain(|b| !b.along_an_end(&field));
+    }
+    Ok(found)
 }
 
 /// Search every output step of `run`; `paper_eps1` is the paper's strain
