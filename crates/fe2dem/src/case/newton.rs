@@ -92,7 +92,7 @@ pub struct NewtonTable {
     /// [1e-3, 1e3]. Default 0.5.
     pub hold_damping: f64,
     /// `max_holds`: most holds (pseudo-steps at a held boundary) per damped
-    /// sub-step before the step fails, in 1..=10000. Default 100.
+    /// sub-step before the step fails, in 1..=10000. Default 300.
     pub max_holds: usize,
     /// `hold_steps`: least DEM steps of each cell evaluation in a hold, in
     /// 2..=1000000. Default 2.

@@ -161,7 +161,14 @@ impl Default for Holds {
     fn default() -> Self {
         Self {
             damping: 0.5,
-            max_holds: 100,
+            // 100 stopped one campaign step two holds short of balance
+            // (Case V with the seed-4 cell, step 29: 1.35e-2 after 100,
+            // balanced at 8.1e-3 after 102); of the campaign's other kept
+            // steps one took 91 (Case X's step 2, its cells collapsing under
+            // σ3) and none other more than 39 (docs/newton_study.md section
+            // 12). The limit only decides how long a stalled step runs
+            // before it fails.
+            max_holds: 300,
             min_steps: 2,
             // One iteration per hold stalls at 3-5 % on the demo's step 20:
             // the relaxed tangent is too soft for a 2-step hold's response;
