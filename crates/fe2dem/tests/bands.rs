@@ -415,11 +415,11 @@ fn a_cross_in_the_rotation_field_is_one_band_each_way() {
     }
 }
 
-/// A strip along the bottom platen (the axis within one and a half elements of the
-/// edge) is told from a band through the specimen: the θ̄ search leaves
-/// such strips out ([`Band::along_an_end`]).
+/// A strip along a platen or a lateral side (the axis within one and a half
+/// elements of it) is told from a band through the specimen: the θ̄ search leaves
+/// such strips out ([`Band::along_an_edge`]).
 #[test]
-fn a_strip_along_a_platen_is_not_a_band_through_the_specimen() {
+fn a_strip_along_a_side_is_not_a_band_through_the_specimen() {
     // 14 elements over a height of 1: one element is 1/14 ≈ 0.071.
     let edge = Truth {
         tilt: -1.0,
@@ -430,7 +430,7 @@ fn a_strip_along_a_platen_is_not_a_band_through_the_specimen() {
     let f = synth(14, 1.0, 1.0, &[edge], 0.0, 51);
     let b = detect(&f, &Options::default()).unwrap();
     check(&b, &[-1.0], 2.0);
-    assert!(b[0].along_an_end(&f), "{b:?}");
+    assert!(b[0].along_an_edge(&f), "{b:?}");
     let top = Truth {
         tilt: 2.0,
         through: [0.5, 0.96],
@@ -439,7 +439,17 @@ fn a_strip_along_a_platen_is_not_a_band_through_the_specimen() {
     };
     let f = synth(14, 1.0, 1.0, &[top], 0.0, 52);
     let b = detect(&f, &Options::default()).unwrap();
-    assert!(b[0].along_an_end(&f), "{b:?}");
+    assert!(b[0].along_an_edge(&f), "{b:?}");
+    // Along the left side (the 28 × 28 Case I at 0.5 %).
+    let left = Truth {
+        tilt: 89.0,
+        through: [0.03, 0.5],
+        sigma: 0.03,
+        amp: 1.0,
+    };
+    let f = synth(14, 1.0, 1.0, &[left], 0.0, 53);
+    let b = detect(&f, &Options::default()).unwrap();
+    assert!(b[0].along_an_edge(&f), "{b:?}");
     // Through the specimen: a horizontal band two elements up, and tilted
     // bands that start near a corner, are bands.
     for (k, (tilt, y)) in [(0.0, 0.16), (-45.0, 0.5), (30.0, 0.3), (-12.0, 0.12)]
@@ -455,6 +465,6 @@ fn a_strip_along_a_platen_is_not_a_band_through_the_specimen() {
         let f = synth(14, 1.0, 1.0, &[t], 0.0, 60 + k as u64);
         let b = detect(&f, &Options::default()).unwrap();
         check(&b, &[tilt], 2.0);
-        assert!(!b[0].along_an_end(&f), "tilt {tilt} at y {y}: {b:?}");
+        assert!(!b[0].along_an_edge(&f), "tilt {tilt} at y {y}: {b:?}");
     }
 }

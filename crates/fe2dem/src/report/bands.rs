@@ -148,50 +148,48 @@ pub struct Band {
 
 impl Band {
     /// Whether the band's axis runs within one and a half elements (three
-    /// Gauss sub-cells: the end row of elements and the half-width of a band
-    /// one element wide) of the bottom or the top of `field` over its whole
-    /// length: a strip along a platen, not a band through the specimen. The
-    /// sub-cell height is the median one (without cells, the height over
-    /// √(points)).
-    pub fn along_an_end(&self, field: &Field) -> bool {
-        let mut ys: Vec<f64> = match &field.cells {
-            Some(c) => c.iter().flatten().map(|p| p[1]).collect(),
-            None => field.points.iter().map(|p| p[1]).collect(),
+    /// Gauss sub-cells: the end row or column of elements and the half-width
+    /// of a band one element wide) of one side of `field` over its whole
+    /// length: a strip along a platen or a lateral edge, not a band through
+    /// the specimen. The sub-cell size is the median one along each axis
+    /// (without cells, the extent over √(points)).
+    pub fn along_an_edge(&self, field: &Field) -> bool {
+        let corners: Vec<[f64; 2]> = match &field.cells {
+            Some(c) => c.iter().flatten().copied().collect(),
+            None => field.points.clone(),
         };
-        let xs: Vec<f64> = match &field.cells {
-            Some(c) => c.iter().flatten().map(|p| p[0]).collect(),
-            None => field.points.iter().map(|p| p[0]).collect(),
-        };
-        if ys.is_empty() {
+        if corners.is_empty() {
             return false;
         }
-        let fold = |v: &[f64]| {
-            v.iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
-                    (a.min(x), b.max(x))
-                })
+        let range = |v: &mut dyn Iterator<Item = f64>| {
+            v.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+                (a.min(x), b.max(x))
+            })
         };
-        let (x0, x1) = fold(&xs);
-        let (y0, y1) = fold(&ys);
-        let sub = match &field.cells {
+        let lo_hi: [(f64, f64); 2] = [0, 1].map(|k| range(&mut corners.iter().map(|p| p[k])));
+        // The median sub-cell extent along x and y.
+        let sub: [f64; 2] = [0, 1].map(|k| match &field.cells {
             Some(c) => {
-                ys = c
+                let mut e: Vec<f64> = c
                     .iter()
-                    .map(|q| fold(&q.map(|p| p[1])))
+                    .map(|q| range(&mut q.iter().map(|p| p[k])))
                     .map(|(a, b)| b - a)
                     .collect();
-                ys.sort_by(f64::total_cmp);
-                ys[ys.len() / 2]
+                e.sort_by(f64::total_cmp);
+                e[e.len() / 2]
             }
-            None => (y1 - y0) / (field.points.len() as f64).sqrt(),
+            None => (lo_hi[k].1 - lo_hi[k].0) / (field.points.len() as f64).sqrt(),
+        });
+        let lo = [lo_hi[0].0, lo_hi[1].0];
+        let hi = [lo_hi[0].1, lo_hi[1].1];
+        let Some((a, b)) = self.segment_in(lo, hi) else {
+            return false;
         };
-        let edge = 3.0 * sub;
-        match self.segment_in([x0, y0], [x1, y1]) {
-            Some((a, b)) => {
-                (a[1] - y0 < edge && b[1] - y0 < edge) || (y1 - a[1] < edge && y1 - b[1] < edge)
-            }
-            None => false,
-        }
+        (0..2).any(|k| {
+            let edge = 3.0 * sub[k];
+            (a[k] - lo[k] < edge && b[k] - lo[k] < edge)
+                || (hi[k] - a[k] < edge && hi[k] - b[k] < edge)
+        })
     }
 
     /// The band axis clipped to a box: two end points, or None.

@@ -126,10 +126,11 @@ fn field_values(f: &GaussField, field: &str) -> anyhow::Result<Vec<f64>> {
 }
 
 /// Bands of one field file (`column`: one of [`FIELDS`], or any column).
-/// In θ̄ a strip along a platen ([`Band::along_an_end`]) is left out: in
-/// the campaign's runs the bottom row of elements turns apart from the rest
-/// (Cases IV and XIII at 3 %, the only θ̄ bands of their sense), where
-/// neither strain field has a band, and the paper's θ̄ bands cross the
+/// In θ̄ a strip along a side of the specimen ([`Band::along_an_edge`]) is
+/// left out: in the campaign's runs the bottom row of elements turns apart
+/// from the rest (Cases IV and XIII at 3 %, the only θ̄ bands of their
+/// sense), and so does the left column early in the 28 × 28 Case I, where
+/// neither strain field has a band; the paper's θ̄ bands cross the
 /// specimen.
 pub fn detect(f: &GaussField, column: &str) -> anyhow::Result<Vec<Band>> {
     let field = bands::Field {
@@ -140,7 +141,7 @@ pub fn detect(f: &GaussField, column: &str) -> anyhow::Result<Vec<Band>> {
     let mut found = bands::detect(&field, &bands::Options::default())
         .map_err(|e| anyhow::anyhow!("{}: {e}", f.table.path.display()))?;
     if column.starts_with("theta") {
-        found.retain(|b| !b.along_an_end(&field));
+        found.retain(|b| !b.along_an_edge(&field));
     }
     Ok(found)
 }
