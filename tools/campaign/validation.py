@@ -40,12 +40,39 @@ def rows(path):
         return list(csv.DictReader(f))
 
 
+# The Table 2 cases whose band figures in the paper are maps of the mean
+# particle rotation (Figs. 12 and 15: IV-X, XII, XIII). For the others
+# (Figs. 7, 8, 10, 14: I, II, III, XI) the paper draws epsilon_v and epsilon_q,
+# so their clearest band is compared from those fields alone.
+ROTATION_CASES = {"IV", "V", "VI", "VII", "VIII", "IX", "X", "XII", "XIII"}
+STRAIN_FIELDS = ("eps_q", "eps_v")
+
+
+def like_the_paper(js):
+    """The clearest band, and the band at the paper's strain, taken from the
+    fields the paper drew for this case (the report's own choice over every
+    field it searched is kept as clearest_band_any_field)."""
+    if js.get("table2_case") in ROTATION_CASES:
+        return js
+    bands = [b for b in js.get("bands", []) if b["field"] in STRAIN_FIELDS]
+    cb = js.get("clearest_band")
+    if cb is None or cb["field"] in STRAIN_FIELDS:
+        return js
+    js["clearest_band_any_field"] = cb
+    js["clearest_band"] = max(bands, key=lambda b: b["strength"]) if bands else None
+    ap = js.get("band_at_paper_strain")
+    if ap is not None and ap["field"] not in STRAIN_FIELDS:
+        same = [b for b in bands if b["step"] == ap["step"]]
+        js["band_at_paper_strain"] = max(same, key=lambda b: b["strength"]) if same else None
+    return js
+
+
 def load(case, keep=None):
     d = os.path.join(keep or KEEP, case)
     if not os.path.isfile(os.path.join(d, "report.json")):
         return None
     with open(os.path.join(d, "report.json")) as f:
-        js = json.load(f)
+        js = like_the_paper(json.load(f))
     g = rows(os.path.join(d, "global.csv"))
     with open(os.path.join(d, "case.toml"), "rb") as f:
         toml = tomllib.load(f)
@@ -241,9 +268,14 @@ def case_section(case, data, out):
                        f"{verdict_angle(p[key], t)} |")
     fields = js.get("band_fields") or ["eps_q", "eps_v"]
     out.append(f"| fields searched for bands | ε_v, ε_q, θ̄ | {', '.join(fields)} | – |")
+    other = js.get("clearest_band_any_field")
+    if other:
+        out.append(f"| clearest band in any field (θ̄ not in the paper's figure of this case) | – | "
+                   f"{band_name(other)}, strength {other['strength']:.2f} at ε1 = {pct(other['eps1'])} | – |")
     d = js.get("tilt_drift")
     if d:
-        out.append(f"| band tilt over the run | – | {d['first_tilt_deg']:.0f}° at "
+        whose = " (of the clearest band in any field)" if other else ""
+        out.append(f"| band tilt over the run{whose} | – | {d['first_tilt_deg']:.0f}° at "
                    f"{pct(d['first_eps1'])} → {d['last_tilt_deg']:.0f}° at {pct(d['last_eps1'])} "
                    f"(range {d['min_tilt_deg']:.0f}° … {d['max_tilt_deg']:.0f}°) | – |")
     out.append("")
@@ -412,6 +444,10 @@ def main():
            "  (`theta_cw`), since the two families of a cross turn their disks in",
            "  opposite senses. Cases whose kept report predates it were searched in ε_q",
            "  and ε_v only; each case's table says which fields its report searched.",
+           "  The clearest band is compared from the fields the paper drew for the case:",
+           "  θ̄ too for IV–X, XII and XIII (Figs. 12, 15), ε_q and ε_v alone for I, II,",
+           "  III and XI (Figs. 7, 8, 10, 14); a stronger θ̄ band of those four is listed",
+           "  beside it.",
            "- One seed (the cases' heterogeneity seed and the shipped cell, seed 1): no",
            "  scatter over seeds is measured here.", ""]
     summary = ["## Summary", "", "| case | σ3 (MPa) | paper's band | fe2dem's clearest band | C* paper | C* fe2dem | in balance |",
