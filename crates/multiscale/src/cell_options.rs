@@ -14,8 +14,9 @@ pub enum CellTangent {
     /// The quasi-static stiffness of the contact network with the disks'
     /// fluctuations condensed out ([`RelaxedTangent`]), at every evaluation
     /// or once per sub-step attempt (reused by its later iterations: one
-    /// sparse factorisation costs about 0.6 of a cell evaluation, measured
-    /// by `fe2dem bench tangent`).
+    /// sparse factorisation costs about 0.6 of a 100-step cell evaluation
+    /// in instructions and 0.9 in time, measured by `fe2dem bench
+    /// tangent`; `docs/newton_study.md` section 4).
     Relaxed {
         /// Tangential stiffness of sliding contacts.
         sliding: SlidingRule,
@@ -139,9 +140,9 @@ pub struct CellOptions {
 
 /// The relaxed (or blend) tangent within the damped holds
 /// (`docs/model.md`, "Damped holds"). A hold's evaluations take a few DEM
-/// steps, and a relaxed tangent costs about half a 100-step evaluation
-/// (`docs/newton_study.md` section 4), so at every evaluation the tangent
-/// is most of a hold's work.
+/// steps, and a relaxed tangent costs about 0.6 of a 100-step evaluation in
+/// instructions and 0.9 in time (`docs/newton_study.md` section 4), so at
+/// every evaluation the tangent is nearly all of a hold's work.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum HoldTangent {
     /// As outside the holds (`per_iteration` of [`CellTangent`]). The
