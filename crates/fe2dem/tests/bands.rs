@@ -420,50 +420,36 @@ fn a_cross_in_the_rotation_field_is_one_band_each_way() {
 /// such strips out ([`Band::along_an_edge`]).
 #[test]
 fn a_strip_along_a_side_is_not_a_band_through_the_specimen() {
-    // 14 elements over a height of 1: one element is 1/14 ≈ 0.071.
-    let edge = Truth {
-        tilt: -1.0,
-        through: [0.5, 0.03],
-        sigma: 0.03,
-        amp: 1.0,
+    // A sharp strip (σ 0.03, no noise) of tilt `tilt` through `through`, and
+    // what the detector makes of it. 14 elements over a height of 1: one
+    // element is 1/14 ≈ 0.071.
+    let strip = |tilt: f64, through: [f64; 2], seed: u64| {
+        let t = Truth {
+            tilt,
+            through,
+            sigma: 0.03,
+            amp: 1.0,
+        };
+        let f = synth(14, 1.0, 1.0, &[t], 0.0, seed);
+        let b = detect(&f, &Options::default()).unwrap();
+        (f, b)
     };
-    let f = synth(14, 1.0, 1.0, &[edge], 0.0, 51);
-    let b = detect(&f, &Options::default()).unwrap();
+    // Along the bottom platen, the top one and the left side (the 28 × 28
+    // Case I at 0.5 %).
+    let (f, b) = strip(-1.0, [0.5, 0.03], 51);
     check(&b, &[-1.0], 2.0);
     assert!(b[0].along_an_edge(&f), "{b:?}");
-    let top = Truth {
-        tilt: 2.0,
-        through: [0.5, 0.96],
-        sigma: 0.03,
-        amp: 1.0,
-    };
-    let f = synth(14, 1.0, 1.0, &[top], 0.0, 52);
-    let b = detect(&f, &Options::default()).unwrap();
-    assert!(b[0].along_an_edge(&f), "{b:?}");
-    // Along the left side (the 28 × 28 Case I at 0.5 %).
-    let left = Truth {
-        tilt: 89.0,
-        through: [0.03, 0.5],
-        sigma: 0.03,
-        amp: 1.0,
-    };
-    let f = synth(14, 1.0, 1.0, &[left], 0.0, 53);
-    let b = detect(&f, &Options::default()).unwrap();
-    assert!(b[0].along_an_edge(&f), "{b:?}");
+    for (tilt, through, seed) in [(2.0, [0.5, 0.96], 52), (89.0, [0.03, 0.5], 53)] {
+        let (f, b) = strip(tilt, through, seed);
+        assert!(b[0].along_an_edge(&f), "tilt {tilt}: {b:?}");
+    }
     // Through the specimen: a horizontal band two elements up, and tilted
     // bands that start near a corner, are bands.
     for (k, (tilt, y)) in [(0.0, 0.16), (-45.0, 0.5), (30.0, 0.3), (-12.0, 0.12)]
         .into_iter()
         .enumerate()
     {
-        let t = Truth {
-            tilt,
-            through: [0.5, y],
-            sigma: 0.03,
-            amp: 1.0,
-        };
-        let f = synth(14, 1.0, 1.0, &[t], 0.0, 60 + k as u64);
-        let b = detect(&f, &Options::default()).unwrap();
+        let (f, b) = strip(tilt, [0.5, y], 60 + k as u64);
         check(&b, &[tilt], 2.0);
         assert!(!b[0].along_an_edge(&f), "tilt {tilt} at y {y}: {b:?}");
     }
