@@ -167,6 +167,12 @@ def paper_kinds(text):
     return kinds
 
 
+def inclined(b):
+    """Not a compaction band by the naming rule (angle to sigma1 below 75
+    degrees, |tilt| above 15)."""
+    return b["angle_to_sigma1_deg"] < 75
+
+
 def pattern_verdict(p, js):
     """Does the clearest band's kind match the paper's? For the paper's cross
     bands, both tilt signs must be among the bands at least half as strong as
@@ -183,7 +189,11 @@ def pattern_verdict(p, js):
         # Two families: strong bands of both tilt signs, at least 20 degrees
         # apart (the detector's smallest separation of two bands), at one
         # output step (a band whose tilt drifts through 0 is one family).
-        strong = [b for b in js.get("bands", []) if b["strength"] >= 0.5 * cb["strength"]]
+        # Both families inclined: a compaction band by the naming rule
+        # (near-horizontal) is not one of the paper's cross families, which
+        # Table 3 tilts by 21-49 degrees.
+        strong = [b for b in js.get("bands", []) if b["strength"] >= 0.5 * cb["strength"]
+                  and inclined(b)]
         cross = any(a["step"] == b["step"] and (a["tilt_deg"] >= 0) != (b["tilt_deg"] >= 0)
                     and angle_diff(a["tilt_deg"], b["tilt_deg"]) >= 20.0
                     for a in strong for b in strong)
@@ -256,15 +266,28 @@ def case_section(case, data, out):
     for key, label in (("band_i_tilt_deg", "band I tilt"), ("band_ii_tilt_deg", "band II tilt")):
         if p.get(key) is not None:
             t = None
+            inclined_family = abs(p[key]) > 15
             if js.get("bands"):
-                # The detected band whose tilt is nearest the paper's, of the
-                # same sign (bands I and II of Table 3 are the two families).
-                same = [b for b in js["bands"] if (b["tilt_deg"] >= 0) == (p[key] >= 0)]
+                # The strongest detected band of the same sign (bands I and
+                # II of Table 3 are the two families). An inclined family of
+                # Table 3 (|tilt| > 15 degrees) is compared with inclined
+                # bands only: a near-horizontal compaction band of the same
+                # sign is not that family.
+                same = [b for b in js["bands"] if (b["tilt_deg"] >= 0) == (p[key] >= 0)
+                        and (not inclined_family or inclined(b))]
+                near = ""
                 if same:
                     best = max(same, key=lambda b: b["strength"])
                     t = best["tilt_deg"]
+                    at = pct(best["eps1"])
+                    # Shown, not judged: the one nearest the paper's tilt.
+                    n = min(same, key=lambda b: abs(b["tilt_deg"] - p[key]))
+                    if n is not best:
+                        near = (f"; nearest the paper's: {n['tilt_deg']:.0f}° at {pct(n['eps1'])}"
+                                f" ({n['field']}, strength {n['strength']:.2f})")
+            kind = "inclined band" if inclined_family else "band"
             out.append(f"| {label} (Table 3) | {p[key]:.0f}° | "
-                       f"{'–' if t is None else f'{t:.0f}° (the strongest band of that sign)'} | "
+                       f"{'–' if t is None else f'{t:.0f}° at {at} (the strongest {kind} of that sign{near})'} | "
                        f"{verdict_angle(p[key], t)} |")
     fields = js.get("band_fields") or ["eps_q", "eps_v"]
     out.append(f"| fields searched for bands | ε_v, ε_q, θ̄ | {', '.join(fields)} | – |")
@@ -435,7 +458,11 @@ def main():
            "  (CB; the paper's compaction fronts count as CB), 50–75° a shear-enhanced",
            "  compaction band (SECB), below 50° a compactive shear band (CSB). The paper's",
            "  cross bands also need two families at one output step: bands of both tilt",
-           "  signs, at least 20° apart, each at least half as strong as the clearest.",
+           "  signs, at least 20° apart, each at least half as strong as the clearest,",
+           "  and neither a compaction band (a near-horizontal band is not one of the",
+           "  inclined families). Table 3's tilts of inclined bands (|tilt| > 15°) are",
+           "  compared with the strongest inclined band of the same sign; the band",
+           "  nearest the paper's tilt is shown beside it, not judged.",
            "- Bands are straight strips of the field; where no strip passes, a long,",
            "  slender connected cluster of its top 20 % is a \"bent\" band, with the tilt",
            "  of the band as a whole (`crates/fe2dem/src/report/bands.rs`, step 6).",
