@@ -11,6 +11,7 @@ is listed as not run. Standard library only.
 """
 import csv
 import json
+import math
 import os
 import re
 import statistics
@@ -67,15 +68,84 @@ def like_the_paper(js):
     return js
 
 
+# The report's corner-strip rule (crates/fe2dem/src/report/bands.rs,
+# Band::cuts_a_corner): a band whose axis ends on two adjacent sides of the
+# specimen, both ends nearer their shared corner than CORNER_REACH of their
+# side, only cuts across a corner. Reports written since the rule carry
+# "corner_reach" and have no such bands. For the kept reports written before
+# it, the same test is made here on each band's centre and tilt, in the
+# specimen's box at that step from global.csv (0 <= x <= W (1 - eps3),
+# 0 <= y <= H (1 - eps1)), and those bands are left out.
+CORNER_REACH = 0.7
+
+
+def cuts_a_corner(b, w, h):
+    t = math.radians(b["tilt_deg"])
+    d = (math.cos(t), math.sin(t))
+    c = b["centre"]
+    lo, hi = (0.0, 0.0), (w, h)
+    s0, s1 = -1e300, 1e300
+    for k in range(2):
+        if abs(d[k]) < 1e-12:
+            if not lo[k] <= c[k] <= hi[k]:
+                return False
+        else:
+            a, e = (lo[k] - c[k]) / d[k], (hi[k] - c[k]) / d[k]
+            s0, s1 = max(s0, min(a, e)), min(s1, max(a, e))
+    if s1 <= s0:
+        return False
+    ends = [(c[0] + s * d[0], c[1] + s * d[1]) for s in (s0, s1)]
+    tol = 1e-9 * max(w, h)
+
+    def sides(q):
+        dist = (q[0] - lo[0], hi[0] - q[0], q[1] - lo[1], hi[1] - q[1])
+        return [i for i in range(4) if abs(dist[i]) <= tol]
+
+    sa, sb = sides(ends[0]), sides(ends[1])
+    if len(sa) != 1 or len(sb) != 1 or sa[0] // 2 == sb[0] // 2:
+        return False
+    v, hz = (sa[0], sb[0]) if sa[0] < 2 else (sb[0], sa[0])
+    corner = (lo[0] if v == 0 else hi[0], lo[1] if hz == 2 else hi[1])
+
+    def leg(q, side):
+        return math.dist(q, corner) / (h if side < 2 else w)
+
+    return max(leg(ends[0], sa[0]), leg(ends[1], sb[0])) < CORNER_REACH
+
+
+def without_corner_strips(js, g, toml):
+    """Drop the corner strips of a report written before the rule; the
+    clearest band and the band at the paper's strain must not be one (the
+    report is then to be rerun with the current binary)."""
+    if "corner_reach" in js:
+        return js
+    w0, h0 = toml["specimen"]["width"], toml["specimen"]["height"]
+    eps3 = {int(r["step"]): float(r["eps3"]) for r in g}
+
+    def corner(b):
+        e3 = eps3.get(int(b["step"]), 0.0)
+        return cuts_a_corner(b, w0 * (1 - e3), h0 * (1 - b["eps1"]))
+
+    dropped = [b for b in js.get("bands", []) if corner(b)]
+    js["bands"] = [b for b in js.get("bands", []) if not corner(b)]
+    js["corner_strips_dropped"] = len(dropped)
+    for key in ("clearest_band", "band_at_paper_strain", "clearest_band_any_field"):
+        b = js.get(key)
+        if b is not None and corner(b):
+            raise SystemExit(f"{js.get('case')}: the kept {key} is a corner strip; "
+                             "re-report the run with the current binary")
+    return js
+
+
 def load(case, keep=None):
     d = os.path.join(keep or KEEP, case)
     if not os.path.isfile(os.path.join(d, "report.json")):
         return None
-    with open(os.path.join(d, "report.json")) as f:
-        js = like_the_paper(json.load(f))
     g = rows(os.path.join(d, "global.csv"))
     with open(os.path.join(d, "case.toml"), "rb") as f:
         toml = tomllib.load(f)
+    with open(os.path.join(d, "report.json")) as f:
+        js = like_the_paper(without_corner_strips(json.load(f), g, toml))
     wall = ""
     t = os.path.join(d, "timings.csv")
     if os.path.isfile(t):
@@ -466,6 +536,13 @@ def main():
            "- Bands are straight strips of the field; where no strip passes, a long,",
            "  slender connected cluster of its top 20 % is a \"bent\" band, with the tilt",
            "  of the band as a whole (`crates/fe2dem/src/report/bands.rs`, step 6).",
+           "- A strip that only cuts across a corner (its ends on adjacent sides, both",
+           f"  within {CORNER_REACH} of their side from the shared corner) is not a band",
+           "  through the specimen. Reports written since session 14 leave such strips",
+           "  out; for the kept reports written before, the same test is made here on",
+           "  each band's centre and tilt, in the specimen's box at that step",
+           "  (`tools/campaign/validation.py`, `cuts_a_corner`), and the strips are left",
+           "  out of the comparisons. No clearest band is one.",
            "- Fields searched: ε_q and ε_v; since session 12 also the mean particle",
            "  rotation θ̄ (the paper's Figs. 12 and 15) as θ̄ (`theta_ccw`) and as −θ̄",
            "  (`theta_cw`), since the two families of a cross turn their disks in",

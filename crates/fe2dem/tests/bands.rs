@@ -9,6 +9,7 @@ use bands::{Band, Field, Options, angle_diff, detect};
 
 /// A band: tilt (deg, CCW from horizontal), a point on its axis, its
 /// Gaussian half-width σ and peak amplitude.
+#[derive(Clone, Copy)]
 struct Truth {
     tilt: f64,
     through: [f64; 2],
@@ -453,4 +454,106 @@ fn a_strip_along_a_side_is_not_a_band_through_the_specimen() {
         check(&b, &[tilt], 2.0);
         assert!(!b[0].along_an_edge(&f), "tilt {tilt} at y {y}: {b:?}");
     }
+}
+
+/// A band of tilt `tilt` through `centre`, for the geometric rules.
+fn axis(tilt: f64, centre: [f64; 2]) -> Band {
+    Band {
+        tilt_deg: tilt,
+        to_sigma1_deg: 90.0 - tilt.abs(),
+        centre,
+        width: 0.0,
+        strength: 1.0,
+        straight: true,
+    }
+}
+
+/// The corner rule worked by hand: the clipped axis's ends, the corner of
+/// the two sides they lie on, and each end's distance from it over its
+/// side's length (the legs), both below the reach.
+#[test]
+fn corner_strips_by_hand() {
+    let boxed = |w: f64, h: f64| Field {
+        points: vec![[0.5 * w, 0.5 * h]],
+        values: vec![0.0],
+        cells: Some(vec![[[0.0, 0.0], [w, 0.0], [w, h], [0.0, h]]]),
+    };
+    let sq = boxed(1.0, 1.0);
+    // 45° through (0, 0.6) and (0.4, 1): legs 0.4 and 0.4 from (0, 1).
+    let b = axis(45.0, [0.2, 0.8]);
+    assert!(b.cuts_a_corner(&sq, 0.7));
+    assert!(!b.cuts_a_corner(&sq, 0.39));
+    // The longer leg decides: 30° from the right side at y = 0.2 to the
+    // bottom at x = 1 − 0.2/tan 30° = 0.654 (legs 0.2 and 0.346 from (1, 0)).
+    let b = axis(30.0, [1.0, 0.2]);
+    assert!(b.cuts_a_corner(&sq, 0.35));
+    assert!(!b.cuts_a_corner(&sq, 0.34));
+    // Through the specimen: opposite sides, corner to corner, adjacent
+    // sides with a long leg (−40° through (0.45, 0.45): 0.83 up the left
+    // side, 0.99 along the bottom; 10° through (0.5, 0.05), a band near the
+    // platen leaving through it: 0.78 along the bottom, 0.14 up the right
+    // side), and a line along a side (its ends are corners).
+    for (tilt, c) in [
+        (0.0, [0.5, 0.5]),
+        (70.0, [0.5, 0.5]),
+        (-45.0, [0.5, 0.5]),
+        (45.0, [0.5, 0.5]),
+        (-40.0, [0.45, 0.45]),
+        (10.0, [0.5, 0.05]),
+        (0.0, [0.5, 1.0]),
+    ] {
+        assert!(
+            !axis(tilt, c).cuts_a_corner(&sq, 0.7),
+            "tilt {tilt} at {c:?}"
+        );
+    }
+    // Legs are fractions of their own side: on a 2 × 1 box, 45° from the
+    // bottom at x = 1.4 to the right side at y = 0.6 has legs 0.6/2 = 0.3
+    // and 0.6/1 = 0.6 from (2, 0).
+    let wide = boxed(2.0, 1.0);
+    let b = axis(45.0, [1.7, 0.3]);
+    assert!(b.cuts_a_corner(&wide, 0.7));
+    assert!(!b.cuts_a_corner(&wide, 0.59));
+    // A line outside the box is no strip at all.
+    assert!(!axis(0.0, [0.5, 3.0]).cuts_a_corner(&sq, 0.5));
+}
+
+/// A strip across a corner (as in the Case II run with the shear-relaxed
+/// cell at 4.5 %: left side to top, at +26°) is passed over, by the strip
+/// search and by the bent-band search, and a weaker band through the
+/// specimen is still found.
+#[test]
+fn a_strip_across_a_corner_is_not_a_band() {
+    // +26° through (0.25, 0.872): the left side at y = 0.75 and the top at
+    // x = 0.51, legs 0.25 and 0.51 from (0, 1).
+    let corner = Truth {
+        tilt: 26.0,
+        through: [0.25, 0.872],
+        sigma: 0.03,
+        amp: 1.0,
+    };
+    let f = synth(14, 1.0, 1.0, &[corner], 0.0, 71);
+    let keep = Options {
+        corner_reach: 0.0,
+        ..Options::default()
+    };
+    let b = detect(&f, &keep).unwrap();
+    check(&b[..1], &[26.0], 2.0);
+    assert!(b[0].cuts_a_corner(&f, 0.7), "{b:?}");
+    let b = detect(&f, &Options::default()).unwrap();
+    assert!(b.iter().all(|b| !b.cuts_a_corner(&f, 0.7)), "{b:?}");
+    assert!(
+        b.iter().all(|b| angle_diff(b.tilt_deg, 26.0) > 10.0),
+        "the corner strip is still a band: {b:?}"
+    );
+    // With a through band at −40°, 0.6 as strong: that band alone.
+    let through = Truth {
+        tilt: -40.0,
+        through: [0.5, 0.5],
+        sigma: 0.03,
+        amp: 0.6,
+    };
+    let f = synth(14, 1.0, 1.0, &[corner, through], 0.0, 72);
+    let b = detect(&f, &Options::default()).unwrap();
+    check(&b, &[-40.0], 2.0);
 }

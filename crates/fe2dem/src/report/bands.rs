@@ -22,7 +22,10 @@
 //! 4. **Pick and remove** (matching pursuit): the best strip whose angle is
 //!    ≥ `min_separation_deg` from every band already found is a band if its
 //!    strength (score − mean z of the field) is ≥ `min_strength` and, after
-//!    the first, ≥ `rel_strength` × the first band's strength. Its width is
+//!    the first, ≥ `rel_strength` × the first band's strength. A strip that
+//!    only cuts across a corner (its ends on adjacent sides, both nearer the
+//!    shared corner than `corner_reach`, 0.7, of their side:
+//!    [`Band::cuts_a_corner`]) is zeroed and passed over, not a band. Its width is
 //!    the full width at half maximum of the cross-band profile; z is zeroed
 //!    within ± that width of the line before the next search, so a wide band
 //!    cannot reappear as a second band at a nearby angle.
@@ -67,6 +70,29 @@ pub struct Field {
     pub cells: Option<Vec<[[f64; 2]; 4]>>,
 }
 
+impl Field {
+    /// The box around the points, or around the sub-cell polygons if
+    /// known: (lower corner, upper corner), or None for an empty field.
+    pub fn bounding_box(&self) -> Option<([f64; 2], [f64; 2])> {
+        let pts: Vec<[f64; 2]> = match &self.cells {
+            Some(c) => c.iter().flatten().copied().collect(),
+            None => self.points.clone(),
+        };
+        if pts.is_empty() {
+            return None;
+        }
+        let mut lo = [f64::INFINITY; 2];
+        let mut hi = [f64::NEG_INFINITY; 2];
+        for p in &pts {
+            for k in 0..2 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        Some((lo, hi))
+    }
+}
+
 /// Detection settings (see the module documentation).
 #[derive(Debug, Clone, Copy)]
 pub struct Options {
@@ -104,6 +130,11 @@ pub struct Options {
     /// mean z runs over the whole component, edges down to the threshold
     /// included, where a strip's runs over its three-bin core).
     pub ridge_min_strength: f64,
+    /// A strip whose ends lie on adjacent sides, both nearer the shared
+    /// corner than this fraction of their side, is a corner strip
+    /// ([`Band::cuts_a_corner`]): zeroed and passed over in step 4, and no
+    /// bent band either. 0 keeps them.
+    pub corner_reach: f64,
 }
 
 impl Default for Options {
@@ -124,6 +155,7 @@ impl Default for Options {
             ridge_elongation: 3.0,
             ridge_max_fraction: 0.3,
             ridge_min_strength: 0.2,
+            corner_reach: 0.7,
         }
     }
 }
@@ -154,34 +186,25 @@ impl Band {
     /// the specimen. The sub-cell size is the median one along each axis
     /// (without cells, the extent over √(points)).
     pub fn along_an_edge(&self, field: &Field) -> bool {
-        let corners: Vec<[f64; 2]> = match &field.cells {
-            Some(c) => c.iter().flatten().copied().collect(),
-            None => field.points.clone(),
-        };
-        if corners.is_empty() {
+        let Some((lo, hi)) = field.bounding_box() else {
             return false;
-        }
-        let range = |v: &mut dyn Iterator<Item = f64>| {
-            v.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
-                (a.min(x), b.max(x))
-            })
         };
-        let lo_hi: [(f64, f64); 2] = [0, 1].map(|k| range(&mut corners.iter().map(|p| p[k])));
         // The median sub-cell extent along x and y.
         let sub: [f64; 2] = [0, 1].map(|k| match &field.cells {
             Some(c) => {
                 let mut e: Vec<f64> = c
                     .iter()
-                    .map(|q| range(&mut q.iter().map(|p| p[k])))
-                    .map(|(a, b)| b - a)
+                    .map(|q| {
+                        let v = q.iter().map(|p| p[k]);
+                        v.clone().fold(f64::NEG_INFINITY, f64::max)
+                            - v.fold(f64::INFINITY, f64::min)
+                    })
                     .collect();
                 e.sort_by(f64::total_cmp);
                 e[e.len() / 2]
             }
-            None => (lo_hi[k].1 - lo_hi[k].0) / (field.points.len() as f64).sqrt(),
+            None => (hi[k] - lo[k]) / (field.points.len() as f64).sqrt(),
         });
-        let lo = [lo_hi[0].0, lo_hi[1].0];
-        let hi = [lo_hi[0].1, lo_hi[1].1];
         let Some((a, b)) = self.segment_in(lo, hi) else {
             return false;
         };
@@ -190,6 +213,57 @@ impl Band {
             (a[k] - lo[k] < edge && b[k] - lo[k] < edge)
                 || (hi[k] - a[k] < edge && hi[k] - b[k] < edge)
         })
+    }
+
+    /// Whether the band's axis only cuts across a corner of `field`'s
+    /// bounding box: its two ends lie on adjacent sides, and neither is
+    /// farther from the corner those sides share than `reach` of its side.
+    /// Such a strip cuts off a triangle (in the Case II run with the
+    /// shear-relaxed cell at 4.5 %, of legs 0.30 and 0.61 of the sides) and
+    /// is not a band through the specimen: the paper's bands join opposite
+    /// sides, or run from a corner (Figs. 7, 8, 10, 12, 14). A band near a
+    /// platen that leaves through it, far along (a leg past `reach`), still
+    /// crosses the specimen. An axis that ends in a corner, or lies along a
+    /// side ([`Band::along_an_edge`]), is not a corner strip.
+    pub fn cuts_a_corner(&self, field: &Field, reach: f64) -> bool {
+        let Some((lo, hi)) = field.bounding_box() else {
+            return false;
+        };
+        let Some((a, b)) = self.segment_in(lo, hi) else {
+            return false;
+        };
+        // Sides: 0 left, 1 right, 2 bottom, 3 top; a clipped end lies on one
+        // or two (a corner) to rounding.
+        let tol = 1e-9 * (hi[0] - lo[0]).max(hi[1] - lo[1]);
+        let sides = |p: [f64; 2]| -> Vec<usize> {
+            let d = [p[0] - lo[0], hi[0] - p[0], p[1] - lo[1], hi[1] - p[1]];
+            (0..4).filter(|&s| d[s].abs() <= tol).collect()
+        };
+        let (sa, sb) = (sides(a), sides(b));
+        let (&[s], &[t]) = (sa.as_slice(), sb.as_slice()) else {
+            return false;
+        };
+        // Opposite sides (or the same one) are 0/1 and 2/3.
+        if s / 2 == t / 2 {
+            return false;
+        }
+        let corner = |s: usize, t: usize| {
+            let (v, h) = if s < 2 { (s, t) } else { (t, s) };
+            [
+                if v == 0 { lo[0] } else { hi[0] },
+                if h == 2 { lo[1] } else { hi[1] },
+            ]
+        };
+        let c = corner(s, t);
+        let leg = |p: [f64; 2], side: usize| {
+            let len = if side < 2 {
+                hi[1] - lo[1]
+            } else {
+                hi[0] - lo[0]
+            };
+            ((p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2)).sqrt() / len
+        };
+        leg(a, s).max(leg(b, t)) < reach
     }
 
     /// The band axis clipped to a box: two end points, or None.
@@ -517,6 +591,8 @@ pub fn detect(field: &Field, opts: &Options) -> Result<Vec<Band>, String> {
     let mut lines: Vec<Line> = Vec::new();
     let mut strengths: Vec<f64> = Vec::new();
     let mut taken: Vec<f64> = Vec::new();
+    // Corner strips are zeroed and passed over, a bounded number of times.
+    let mut corners_left = 2 * opts.max_bands;
     while lines.len() < opts.max_bands {
         let zbar = active.iter().map(|&a| z[a]).sum::<f64>() / active.len() as f64;
         let Some((th, rho, score, fwhm)) = hough(&g, &z, &active, opts, &taken) else {
@@ -537,6 +613,23 @@ pub fn detect(field: &Field, opts: &Options) -> Result<Vec<Band>, String> {
             if (n[0] * p[0] + n[1] * p[1] - rho).abs() <= half {
                 z[a] = 0.0;
             }
+        }
+        // The strip's line as a band (a point on it and its tilt), for the
+        // corner test of step 4.
+        let strip = Band {
+            tilt_deg: th.to_degrees(),
+            to_sigma1_deg: 0.0,
+            centre: [rho * n[0], rho * n[1]],
+            width: half,
+            strength,
+            straight: true,
+        };
+        if opts.corner_reach > 0.0 && strip.cuts_a_corner(field, opts.corner_reach) {
+            if corners_left == 0 {
+                break;
+            }
+            corners_left -= 1;
+            continue;
         }
         taken.push(th.to_degrees());
         strengths.push(strength);
@@ -601,6 +694,7 @@ pub fn detect(field: &Field, opts: &Options) -> Result<Vec<Band>, String> {
     }
     if bands.is_empty()
         && let Some(b) = bent_band(&g, &z0, &active, opts)
+        && !(opts.corner_reach > 0.0 && b.cuts_a_corner(field, opts.corner_reach))
     {
         bands.push(b);
     }

@@ -11,6 +11,9 @@
 //!   ([`super::analysis::detect_stages`]);
 //! - `p_star` (hydrostatic runs) and `c_star` (the others), with
 //!   `onset_rule` naming the rule used;
+//! - `corner_reach`: the corner-strip rule's reach
+//!   ([`super::bands::Band::cuts_a_corner`]; reports written before the rule
+//!   lack the key);
 //! - `bands`: every band at every output step, `{step, eps1, field,
 //!   tilt_deg, angle_to_sigma1_deg, strength, width, centre, straight}`
 //!   (`straight` false: a bent band, its tilt that of the band as a whole);
@@ -78,6 +81,7 @@ pub fn report_json(run: &RunDir, st: &Stages, on: &Onset, tl: &Timeline) -> Valu
         "c_star": if on.hydro { Value::Null } else { p },
         "onset_rule": on.rule,
         "band_fields": super::timeline::FIELDS,
+        "corner_reach": super::bands::Options::default().corner_reach,
         "bands": tl.rows.iter().map(band).collect::<Vec<_>>(),
         "clearest_band": opt_band(tl.clearest),
         "clearest_band_family": tl.family.iter().map(band).collect::<Vec<_>>(),
