@@ -145,16 +145,16 @@ pub struct CellOptions {
 /// every evaluation the tangent is nearly all of a hold's work.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum HoldTangent {
-    /// As outside the holds (`per_iteration` of [`CellTangent`]). The
-    /// default: the holds it needs are fewer where it matters, at the first
-    /// peak (Case I's step 17: 2 holds, against 33 once per pseudo-step,
-    /// whose extra DEM time spreads the peak's burst of bond breaking over
-    /// four steps; `docs/newton_study.md` section 10).
-    #[default]
+    /// As outside the holds (`per_iteration` of [`CellTangent`]). On
+    /// Case I to 2.2 % (heterogeneity seeds 1–4) it takes as many
+    /// iterations as once per pseudo-step (within 2 %) but 1.6–2.1 times
+    /// the CPU (`docs/newton_study.md` section 17).
     Evaluation,
-    /// Once per pseudo-step, at its first evaluation: cheaper per hold
-    /// (Case I's band step 18 in 128 iterations and 2.2 times less CPU than
-    /// at every evaluation's 134), but more holds at the peak.
+    /// Once per pseudo-step, at its first evaluation. The default: the
+    /// later evaluations of a pseudo-step, 2 DEM steps each, reuse its
+    /// tangent, so a hold costs little more than its DEM steps
+    /// (`docs/newton_study.md` section 17).
+    #[default]
     PseudoStep,
     /// Kept through the holds: the tangent of the first pseudo-step's
     /// last evaluation (the one its commit left), once per damped sub-step.

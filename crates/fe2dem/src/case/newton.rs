@@ -107,8 +107,8 @@ pub struct NewtonTable {
     /// Default 5.
     pub hold_after: usize,
     /// `hold_tangent`: how often a damped hold recomputes the relaxed or
-    /// blend tangent: "evaluation" (as `tangent_every` says; default),
-    /// "pseudo_step" (once per pseudo-step) or "kept" (the one the first
+    /// blend tangent: "evaluation" (as `tangent_every` says), "pseudo_step"
+    /// (once per pseudo-step; default) or "kept" (the one the first
     /// pseudo-step ended with, through all the holds).
     pub hold_tangent: HoldTangentKind,
     /// `secant_floor`: the secant stiffness along a probed direction is kept
@@ -216,7 +216,7 @@ impl Default for NewtonTable {
             hold_steps: fem::Holds::default().min_steps,
             hold_iterations: fem::Holds::default().iterations,
             hold_after: fem::Holds::default().after,
-            hold_tangent: HoldTangentKind::Evaluation,
+            hold_tangent: HoldTangentKind::PseudoStep,
             secant_floor: 0.05,
             secant_base: SecantBase::Affine,
             secant_min_step: 0.1,
