@@ -532,7 +532,10 @@ fn a_strip_across_a_corner_is_not_a_band() {
         sigma: 0.03,
         amp: 1.0,
     };
-    let f = synth(14, 1.0, 1.0, &[corner], 0.0, 71);
+    // With 10 % noise, as the real fields have a background: in a field
+    // that is exactly zero but for the strip, its far flank, once the
+    // corner is taken out, would be the top of what is left.
+    let f = synth(14, 1.0, 1.0, &[corner], 0.1, 71);
     let keep = Options {
         corner_reach: 0.0,
         ..Options::default()
@@ -553,7 +556,7 @@ fn a_strip_across_a_corner_is_not_a_band() {
         sigma: 0.03,
         amp: 0.6,
     };
-    let f = synth(14, 1.0, 1.0, &[corner, through], 0.0, 72);
+    let f = synth(14, 1.0, 1.0, &[corner, through], 0.1, 72);
     let b = detect(&f, &Options::default()).unwrap();
     check(&b, &[-40.0], 2.0);
 }

@@ -25,7 +25,11 @@
 //!    the first, ≥ `rel_strength` × the first band's strength. A strip that
 //!    only cuts across a corner (its ends on adjacent sides, both nearer the
 //!    shared corner than `corner_reach`, 0.7, of their side:
-//!    [`Band::cuts_a_corner`]) is zeroed and passed over, not a band. Its width is
+//!    [`Band::cuts_a_corner`]) is not a band: the triangle it cuts off, and
+//!    the strip to twice its half-width inwards, are taken out of the
+//!    specimen and the search starts again
+//!    from step 2, so that the corner's values no longer set the soft
+//!    threshold. Its width is
 //!    the full width at half maximum of the cross-band profile; z is zeroed
 //!    within ± that width of the line before the next search, so a wide band
 //!    cannot reappear as a second band at a nearby angle.
@@ -132,8 +136,8 @@ pub struct Options {
     pub ridge_min_strength: f64,
     /// A strip whose ends lie on adjacent sides, both nearer the shared
     /// corner than this fraction of their side, is a corner strip
-    /// ([`Band::cuts_a_corner`]): zeroed and passed over in step 4, and no
-    /// bent band either. 0 keeps them.
+    /// ([`Band::cuts_a_corner`]): taken out of the field and the search
+    /// started again (step 4), and no bent band either. 0 keeps them.
     pub corner_reach: f64,
 }
 
@@ -226,12 +230,14 @@ impl Band {
     /// crosses the specimen. An axis that ends in a corner, or lies along a
     /// side ([`Band::along_an_edge`]), is not a corner strip.
     pub fn cuts_a_corner(&self, field: &Field, reach: f64) -> bool {
-        let Some((lo, hi)) = field.bounding_box() else {
-            return false;
-        };
-        let Some((a, b)) = self.segment_in(lo, hi) else {
-            return false;
-        };
+        self.corner_cut(field, reach).is_some()
+    }
+
+    /// The corner that the band's axis cuts across
+    /// ([`Band::cuts_a_corner`]), or None.
+    pub fn corner_cut(&self, field: &Field, reach: f64) -> Option<[f64; 2]> {
+        let (lo, hi) = field.bounding_box()?;
+        let (a, b) = self.segment_in(lo, hi)?;
         // Sides: 0 left, 1 right, 2 bottom, 3 top; a clipped end lies on one
         // or two (a corner) to rounding.
         let tol = 1e-9 * (hi[0] - lo[0]).max(hi[1] - lo[1]);
@@ -241,11 +247,11 @@ impl Band {
         };
         let (sa, sb) = (sides(a), sides(b));
         let (&[s], &[t]) = (sa.as_slice(), sb.as_slice()) else {
-            return false;
+            return None;
         };
         // Opposite sides (or the same one) are 0/1 and 2/3.
         if s / 2 == t / 2 {
-            return false;
+            return None;
         }
         let corner = |s: usize, t: usize| {
             let (v, h) = if s < 2 { (s, t) } else { (t, s) };
@@ -263,7 +269,7 @@ impl Band {
             };
             ((p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2)).sqrt() / len
         };
-        leg(a, s).max(leg(b, t)) < reach
+        (leg(a, s).max(leg(b, t)) < reach).then_some(c)
     }
 
     /// The band axis clipped to a box: two end points, or None.
@@ -563,9 +569,15 @@ fn hough(
 /// Find the bands of a field (strongest first).
 pub fn detect(field: &Field, opts: &Options) -> Result<Vec<Band>, String> {
     let g = resample(field, opts.grid)?;
+    Ok(detect_on(g, field, opts, 2 * opts.max_bands))
+}
+
+/// Steps 2–6 on the resampled grid; a corner strip's nodes are taken out
+/// of the grid and the search starts again, at most `corners_left` times.
+fn detect_on(mut g: Grid, field: &Field, opts: &Options, corners_left: usize) -> Vec<Band> {
     let active: Vec<usize> = (0..g.val.len()).filter(|&k| g.val[k].is_finite()).collect();
     if active.len() < 16 {
-        return Ok(Vec::new());
+        return Vec::new();
     }
     let vals: Vec<f64> = active.iter().map(|&k| g.val[k]).collect();
     let qlo = quantile(&vals, opts.quantile).unwrap_or(0.0);
@@ -574,7 +586,7 @@ pub fn detect(field: &Field, opts: &Options) -> Result<Vec<Band>, String> {
     let scale = qhi.abs().max(qmed.abs()).max(1e-300);
     // A (nearly) uniform field has no band, however its noise is scaled.
     if (qhi - qlo) <= 1e-12 * scale || (qhi - qmed) < opts.min_contrast * scale {
-        return Ok(Vec::new());
+        return Vec::new();
     }
     let z0: Vec<f64> = g
         .val
@@ -591,8 +603,6 @@ pub fn detect(field: &Field, opts: &Options) -> Result<Vec<Band>, String> {
     let mut lines: Vec<Line> = Vec::new();
     let mut strengths: Vec<f64> = Vec::new();
     let mut taken: Vec<f64> = Vec::new();
-    // Corner strips are zeroed and passed over, a bounded number of times.
-    let mut corners_left = 2 * opts.max_bands;
     while lines.len() < opts.max_bands {
         let zbar = active.iter().map(|&a| z[a]).sum::<f64>() / active.len() as f64;
         let Some((th, rho, score, fwhm)) = hough(&g, &z, &active, opts, &taken) else {
@@ -624,12 +634,26 @@ pub fn detect(field: &Field, opts: &Options) -> Result<Vec<Band>, String> {
             strength,
             straight: true,
         };
-        if opts.corner_reach > 0.0 && strip.cuts_a_corner(field, opts.corner_reach) {
+        if opts.corner_reach > 0.0
+            && let Some(c) = strip.corner_cut(field, opts.corner_reach)
+        {
+            // The corner (the triangle the strip cuts off, and the strip to
+            // twice its half-width inwards, so that its flank does not come
+            // back as a strip beside it) is left out of the specimen for
+            // the search, its top values out of the soft threshold, and the
+            // search starts again, so that a weaker band through the
+            // specimen is scaled against the rest of the field, not against
+            // the corner.
             if corners_left == 0 {
                 break;
             }
-            corners_left -= 1;
-            continue;
+            let side = (n[0] * c[0] + n[1] * c[1] - rho).signum();
+            for &a in &active {
+                if side * (n[0] * g.pos[a][0] + n[1] * g.pos[a][1] - rho) >= -2.0 * half {
+                    g.val[a] = f64::NAN;
+                }
+            }
+            return detect_on(g, field, opts, corners_left - 1);
         }
         taken.push(th.to_degrees());
         strengths.push(strength);
@@ -698,7 +722,7 @@ pub fn detect(field: &Field, opts: &Options) -> Result<Vec<Band>, String> {
     {
         bands.push(b);
     }
-    Ok(bands)
+    bands
 }
 
 /// Step 6: the largest 8-connected component of the nodes at or above the
