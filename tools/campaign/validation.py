@@ -151,7 +151,8 @@ def load(case, keep=None):
     if os.path.isfile(t):
         w = sum(float(r["wall_seconds"]) for r in rows(t))
         wall = (f"Run time {w:.0f} s ({w / 60:.0f} min; the steps' wall seconds summed,"
-                " 2 threads on the shared 2-core machine).")
+                " on 1 or 2 threads of the shared 2-core machine: the notes below say"
+                " which).")
     return js, g, toml, wall
 
 
