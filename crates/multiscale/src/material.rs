@@ -567,7 +567,15 @@ impl BatchMaterial for DemMaterial {
         self.eval_seconds += t0.elapsed().as_secs_f64();
         let c = &mut self.state.counters;
         c.cell_evaluations += n as u64 + self.points.iter().map(|p| p.extra).sum::<u64>();
-        c.dem_steps += self.trial_steps.iter().sum::<u64>();
+        let steps = self.trial_steps.iter().sum::<u64>();
+        c.dem_steps += steps;
+        // Where the DEM work goes (undamped iterations, pseudo-steps,
+        // holds): read beside the solver's iteration lines at -vv.
+        tracing::debug!(
+            "    cell evaluation: {steps} DEM steps, at most {} per cell, least {} (hold)",
+            self.trial_steps.iter().max().copied().unwrap_or(0),
+            self.points.first().map_or(0, |p| p.min_steps)
+        );
         for p in &mut self.points {
             c.tangent_fallbacks += p.fallback as u64;
             p.fallback = false;
