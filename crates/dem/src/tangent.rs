@@ -41,6 +41,7 @@ use crate::rve::Rve;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::sparse::linalg::SupernodalThreshold;
+use faer::sparse::linalg::amd;
 use faer::sparse::linalg::cholesky::{
     CholeskySymbolicParams, SymbolicCholesky, SymmetricOrdering, factorize_symbolic_cholesky,
 };
@@ -150,6 +151,14 @@ pub enum TangentError {
 /// Sparsity of K_ff for one set of force-carrying contacts: 3 dofs per disk,
 /// a 3×3 block per disk pair in contact (open pairs are left out: they would
 /// only add fill-in).
+///
+/// For the symmetric rules (Cholesky) the disks are renumbered once, by an
+/// approximate-minimum-degree order of the disk graph (n nodes, where the
+/// dof graph has 3n and 9× the entries), and only the lower triangle is
+/// stored, in that numbering: the factorisation then needs no ordering of
+/// its own and no permutation of the values at each numeric call. The LU of
+/// the Coulomb slider keeps the full pattern in the disks' own numbering and
+/// faer's ordering.
 #[derive(Debug)]
 struct Pattern {
     /// The active contacts it was made for (disk indices), to tell when it is stale.
@@ -157,13 +166,22 @@ struct Pattern {
     key_j: Vec<u32>,
     n_disks: usize,
     symbolic: SymbolicSparseColMat<usize>,
-    /// Per active contact: rank of j among i's neighbours and of i among j's.
+    /// Per disk: its position in the factorised numbering (dofs 3·slot + r).
+    slot: Vec<u32>,
+    /// Lower triangle only (Cholesky), or the full pattern (LU).
+    lower: bool,
+    /// Per active contact: rank of j among i's neighbours in i's columns and
+    /// of i among j's ([`UPPER`] where the lower layout stores that block in
+    /// the other disk's columns).
     rank_ij: Vec<u32>,
     rank_ji: Vec<u32>,
-    /// Per disk: rank of itself among its neighbours.
+    /// Per disk: rank of itself among its neighbours (full layout).
     rank_self: Vec<u32>,
     factor: Factor,
 }
+
+/// A contact block that the lower layout does not store (its transpose is).
+const UPPER: u32 = u32::MAX;
 
 #[derive(Debug)]
 enum Factor {
@@ -188,23 +206,45 @@ impl Pattern {
         let pr = &rve.pairs;
         let key_i: Vec<u32> = pr.active().map(|p| pr.i[p]).collect();
         let key_j: Vec<u32> = pr.active().map(|p| pr.j[p]).collect();
+        // The disk graph, each list sorted and holding the disk itself.
         let mut lists: Vec<Vec<u32>> = (0..n as u32).map(|d| vec![d]).collect();
         for (&i, &j) in key_i.iter().zip(&key_j) {
             lists[i as usize].push(j);
             lists[j as usize].push(i);
         }
-        let mut nbr_ptr = Vec::with_capacity(n + 1);
-        let mut nbr = Vec::new();
-        nbr_ptr.push(0);
         for l in &mut lists {
             l.sort_unstable();
             l.dedup();
-            nbr.extend_from_slice(l);
-            nbr_ptr.push(nbr.len());
         }
+        let slot: Vec<u32> = if symmetric {
+            disk_order(&lists)?
+        } else {
+            (0..n as u32).collect()
+        };
+        // Per disk, the neighbours whose blocks sit in its columns, in the
+        // order of their slots: all of them with the disk itself (full), or
+        // the later ones only (lower).
+        let cols: Vec<Vec<u32>> = lists
+            .iter()
+            .enumerate()
+            .map(|(d, l)| {
+                let mut c: Vec<u32> = if symmetric {
+                    l.iter()
+                        .copied()
+                        .filter(|&b| slot[b as usize] > slot[d])
+                        .collect()
+                } else {
+                    l.clone()
+                };
+                c.sort_unstable_by_key(|&b| slot[b as usize]);
+                c
+            })
+            .collect();
         let rank = |a: u32, b: u32| -> u32 {
-            let s = &nbr[nbr_ptr[a as usize]..nbr_ptr[a as usize + 1]];
-            s.binary_search(&b).expect("neighbour in list") as u32
+            cols[a as usize]
+                .iter()
+                .position(|&x| x == b)
+                .map_or(UPPER, |k| k as u32)
         };
         let rank_ij = key_i
             .iter()
@@ -216,16 +256,27 @@ impl Pattern {
             .zip(&key_j)
             .map(|(&i, &j)| rank(j, i))
             .collect();
-        let rank_self = (0..n as u32).map(|d| rank(d, d)).collect();
+        let rank_self = if symmetric {
+            Vec::new()
+        } else {
+            (0..n as u32).map(|d| rank(d, d)).collect()
+        };
+        let mut by_slot = vec![0usize; n];
+        for (d, &s) in slot.iter().enumerate() {
+            by_slot[s as usize] = d;
+        }
         let mut col_ptr = Vec::with_capacity(3 * n + 1);
-        let mut row_idx = Vec::with_capacity(9 * nbr.len());
+        let mut row_idx = Vec::new();
         col_ptr.push(0);
-        for d in 0..n {
-            for _c in 0..3 {
-                for &b in &nbr[nbr_ptr[d]..nbr_ptr[d + 1]] {
-                    for r in 0..3 {
-                        row_idx.push(3 * b as usize + r);
-                    }
+        for &d in &by_slot {
+            for c in 0..3 {
+                if symmetric {
+                    let s = 3 * slot[d] as usize;
+                    row_idx.extend((c..3).map(|r| s + r));
+                }
+                for &b in &cols[d] {
+                    let s = 3 * slot[b as usize] as usize;
+                    row_idx.extend((0..3).map(|r| s + r));
                 }
                 col_ptr.push(row_idx.len());
             }
@@ -234,9 +285,11 @@ impl Pattern {
         let factor = if symmetric {
             Factor::Llt(
                 factorize_symbolic_cholesky(
-                    symbolic.as_ref(),
+                    // Without an ordering faer reads the pattern as the
+                    // upper triangle: hand it the transpose of the lower one.
+                    transpose(&symbolic).as_ref(),
                     Side::Upper,
-                    SymmetricOrdering::Amd,
+                    SymmetricOrdering::Identity,
                     CholeskySymbolicParams {
                         // Measured (callgrind, reference cell): 5.9 M
                         // instructions per numeric factorisation supernodal,
@@ -258,6 +311,8 @@ impl Pattern {
             key_j,
             n_disks: n,
             symbolic,
+            slot,
+            lower: symmetric,
             rank_ij,
             rank_ji,
             rank_self,
@@ -265,12 +320,91 @@ impl Pattern {
         })
     }
 
-    /// Index into the value array of entry (row dof 3b + r, column dof 3a + c),
-    /// b being a's neighbour of rank `rank`.
+    /// The first dof of disk d in the factorised numbering.
     #[inline]
-    fn at(&self, a: usize, c: usize, rank: u32, r: usize) -> usize {
-        self.symbolic.col_ptr()[3 * a + c] + 3 * rank as usize + r
+    fn dof(&self, d: usize) -> usize {
+        3 * self.slot[d] as usize
     }
+
+    /// Where a contact block sits (row disk `rd`, column disk `cd`, `rank`
+    /// of rd in cd's columns, ignored when rd = cd): per column c the index
+    /// of its row 0, so that entry (r, c) is at `start[c] + r`, and whether
+    /// only the rows r ≥ c are stored (a disk's own block, lower layout).
+    /// None where the lower layout stores the transposed block instead.
+    #[inline]
+    fn block(&self, rd: usize, cd: usize, rank: u32) -> Option<([usize; 3], bool)> {
+        let cp = self.symbolic.col_ptr();
+        let d0 = self.dof(cd);
+        if rd == cd {
+            Some(if self.lower {
+                // Column c holds rows c..3 of the block first.
+                ([cp[d0], cp[d0 + 1] - 1, cp[d0 + 2] - 2], true)
+            } else {
+                let o = 3 * self.rank_self[cd] as usize;
+                ([cp[d0] + o, cp[d0 + 1] + o, cp[d0 + 2] + o], false)
+            })
+        } else if rank == UPPER {
+            None
+        } else {
+            let o = 3 * rank as usize;
+            Some(if self.lower {
+                (
+                    [cp[d0] + 3 + o, cp[d0 + 1] + 2 + o, cp[d0 + 2] + 1 + o],
+                    false,
+                )
+            } else {
+                ([cp[d0] + o, cp[d0 + 1] + o, cp[d0 + 2] + o], false)
+            })
+        }
+    }
+}
+
+/// The transposed pattern (same size, rows sorted within each column).
+fn transpose(a: &SymbolicSparseColMat<usize>) -> SymbolicSparseColMat<usize> {
+    let n = a.ncols();
+    let mut counts = vec![0usize; a.nrows() + 1];
+    for &r in a.row_idx() {
+        counts[r + 1] += 1;
+    }
+    for k in 0..a.nrows() {
+        counts[k + 1] += counts[k];
+    }
+    let col_ptr = counts.clone();
+    let mut row_idx = vec![0usize; a.row_idx().len()];
+    for j in 0..n {
+        for r in a.row_idx_of_col(j) {
+            row_idx[counts[r]] = j;
+            counts[r] += 1;
+        }
+    }
+    SymbolicSparseColMat::new_checked(n, a.nrows(), col_ptr, None, row_idx)
+}
+
+/// An approximate-minimum-degree order of the disk graph (`lists`: each
+/// disk's sorted neighbours, itself included): per disk, its position.
+fn disk_order(lists: &[Vec<u32>]) -> Result<Vec<u32>, TangentError> {
+    let n = lists.len();
+    let mut col_ptr = Vec::with_capacity(n + 1);
+    let mut row_idx = Vec::new();
+    col_ptr.push(0usize);
+    for l in lists {
+        row_idx.extend(l.iter().map(|&b| b as usize));
+        col_ptr.push(row_idx.len());
+    }
+    let nnz = row_idx.len();
+    let graph = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
+    let (mut fwd, mut inv) = (vec![0usize; n], vec![0usize; n]);
+    let mut mem = MemBuffer::try_new(amd::order_scratch::<usize>(n, nnz))
+        .map_err(|_| TangentError::Factorisation("out of memory for the disk ordering".into()))?;
+    amd::order(
+        &mut fwd,
+        &mut inv,
+        graph.as_ref(),
+        amd::Control::default(),
+        MemStack::new(&mut mem),
+    )
+    .map_err(|e| TangentError::Factorisation(format!("disk ordering: {e:?}")))?;
+    Ok(inv.iter().map(|&s| s as u32).collect())
 }
 
 /// Cached symbolic analysis of one cell's K_ff (keep one per cell: the
@@ -370,6 +504,7 @@ impl RelaxedTangent {
             let ai = rve.parts.radius[i] - 0.5 * delta;
             let aj = rve.parts.radius[j] - 0.5 * delta;
             let k = rule_p.matrix(nrm);
+            let kbend = crate::laws::tangent_stiffness(rve, p).2;
             ksum += rve.pairs.kn[p];
             nk += 1;
             contacts_of[i] += 1;
@@ -391,37 +526,26 @@ impl RelaxedTangent {
             let disks = [i, j];
             for (cb, &cd) in disks.iter().enumerate() {
                 for (rb, &rd) in disks.iter().enumerate() {
-                    let rank = if rd == cd {
-                        pat.rank_self[cd]
-                    } else if cd == i {
+                    let rank = if cd == i {
                         pat.rank_ij[q]
                     } else {
                         pat.rank_ji[q]
                     };
+                    let Some((start, tri)) = pat.block(rd, cd, rank) else {
+                        continue;
+                    };
                     for c in 0..3 {
-                        for r in 0..3 {
+                        for r in if tri { c } else { 0 }..3 {
                             // (B_fᵀ K_c B_f)[3rb + r][3cb + c]
                             let v = bf[0][3 * rb + r] * kb[0][3 * cb + c]
                                 + bf[1][3 * rb + r] * kb[1][3 * cb + c];
-                            self.values[pat.at(cd, c, rank, r)] += v;
+                            self.values[start[c] + r] += v;
                         }
                     }
-                }
-            }
-            // A bond's bending stiffness on θ_j − θ_i (parallel bond).
-            let kbend = crate::laws::tangent_stiffness(rve, p).2;
-            if kbend != 0.0 {
-                for (rb, &rd) in disks.iter().enumerate() {
-                    for (cb, &cd) in disks.iter().enumerate() {
-                        let rank = if rd == cd {
-                            pat.rank_self[cd]
-                        } else if cd == i {
-                            pat.rank_ij[q]
-                        } else {
-                            pat.rank_ji[q]
-                        };
+                    // A bond's bending stiffness on θ_j − θ_i (parallel bond).
+                    if kbend != 0.0 {
                         let sign = if rb == cb { 1.0 } else { -1.0 };
-                        self.values[pat.at(cd, 2, rank, 2)] += sign * kbend;
+                        self.values[start[2] + 2] += sign * kbend;
                     }
                 }
             }
@@ -435,7 +559,7 @@ impl RelaxedTangent {
                 for (rb, &rd) in disks.iter().enumerate() {
                     for r in 0..3 {
                         let v = bf[0][3 * rb + r] * kba[0] + bf[1][3 * rb + r] * kba[1];
-                        self.rhs[e * ndof + 3 * rd + r] -= v;
+                        self.rhs[e * ndof + pat.dof(rd) + r] -= v;
                     }
                 }
             }
@@ -453,14 +577,14 @@ impl RelaxedTangent {
             .max_by_key(|&d| (contacts_of[d], std::cmp::Reverse(d)))
             .unwrap_or(0);
         for d in 0..n {
-            let s = pat.rank_self[d];
+            let (diag, _) = pat.block(d, d, 0).expect("a disk's own block is stored");
             for c in 0..3 {
                 let reg = if c == 2 { kbar * r2bar } else { kbar };
                 let mut v = REGULARISATION * reg;
                 if d == pin && c < 2 {
                     v += kbar;
                 }
-                self.values[pat.at(d, c, s, c)] += v;
+                self.values[diag[c] + c] += v;
             }
         }
 
@@ -478,7 +602,7 @@ impl RelaxedTangent {
                     .factorize_numeric_llt(
                         &mut self.l_values,
                         a,
-                        Side::Upper,
+                        Side::Lower,
                         LltRegularization::default(),
                         Par::Seq,
                         MemStack::new(mem),
@@ -518,7 +642,8 @@ impl RelaxedTangent {
             let l = g.l;
             for e in 0..3 {
                 let x = &self.rhs[e * ndof..(e + 1) * ndof];
-                let (ui, uj) = (&x[3 * i..3 * i + 3], &x[3 * j..3 * j + 3]);
+                let (di, dj) = (pat.dof(i), pat.dof(j));
+                let (ui, uj) = (&x[di..di + 3], &x[dj..dj + 3]);
                 let rot = g.ai * ui[2] + g.aj * uj[2];
                 let mut d = [uj[0] - ui[0] - rot * g.t[0], uj[1] - ui[1] - rot * g.t[1]];
                 match e {

@@ -401,3 +401,26 @@ fn reference_cell_symmetric_psd_and_objective() {
     let da = homogenize::tangent(&rve);
     assert!(contract(&da, &Matrix2::new(0.0, 1.0, -1.0, 0.0)).norm() < 1e-12 * da.norm());
 }
+
+#[test]
+fn reference_cell_cholesky_layout_matches_lu() {
+    // Fully bonded, nothing slides: the free and Coulomb rules give the same
+    // K_ff, factorised two ways: Cholesky on the lower triangle in the
+    // disk-graph order, LU on the full pattern in the disks' own numbering
+    // (faer's ordering). The same D to round-off: measured 6e-14 of |D|;
+    // 1e-9 leaves room for another machine's summation order while a
+    // misplaced entry (one k_n in the wrong block) moves D by far more.
+    let rve = load_reference();
+    let free = relaxed(&rve, SlidingRule::Free);
+    let lu = relaxed(&rve, SlidingRule::Coulomb);
+    let gap = (free - lu).norm() / free.norm();
+    eprintln!("Cholesky against LU: {gap:.2e} of norm D");
+    assert!(gap < 1e-9, "{free} {lu}");
+    // A warm cache (the same pattern) gives the same bits as a cold one.
+    let mut ws = RelaxedTangent::new();
+    let mut cache = TangentCache::new();
+    let first = ws.compute(&rve, SlidingRule::Free, &mut cache).unwrap();
+    let again = ws.compute(&rve, SlidingRule::Free, &mut cache).unwrap();
+    assert_eq!(first, again);
+    assert_eq!(first, free);
+}

@@ -34,7 +34,7 @@ pub use material::{BatchMaterial, MaterialError, MaterialResponse};
 pub use materials::linear_elastic::LinearElastic;
 pub use mesh::Mesh;
 pub use newton::{
-    Criterion, FemState, Holds, IterationRecord, NewtonSettings, NoiseProbe, NoiseRow, Solver,
-    StepReport, Tangent,
+    Criterion, FemState, HoldStart, Holds, IterationRecord, NewtonSettings, NoiseProbe, NoiseRow,
+    Solver, StepReport, Tangent,
 };
 pub use quadrature::QuadratureRule;

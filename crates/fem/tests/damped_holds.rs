@@ -20,8 +20,8 @@ use common::FixedTangent;
 use fem::material::{BatchMaterial, MaterialError, MaterialResponse};
 use fem::materials::linear_elastic::plane_strain_stiffness;
 use fem::{
-    Biaxial, Criterion, Holds, LinearElastic, LoadStep, Mesh, NewtonError, NewtonSettings, Solver,
-    StepFailure, StepReport,
+    Biaxial, Criterion, HoldStart, Holds, LinearElastic, LoadStep, Mesh, NewtonError,
+    NewtonSettings, Solver, StepFailure, StepReport,
 };
 use nalgebra::Matrix2;
 
@@ -76,6 +76,7 @@ fn settings(eta: f64, tol: f64) -> NewtonSettings {
             min_steps: 37,
             iterations: 5,
             after: 5,
+            start: HoldStart::Damped,
         },
         ..Default::default()
     }
@@ -306,4 +307,101 @@ fn the_undamped_iteration_hands_over_to_the_holds_after_its_own_limit() {
     assert!(rep.failures.is_empty(), "{:?}", rep.failures.len());
     let n = rep.substeps[0].iterations.len();
     assert!(n > 3 && n <= 60, "{n} iterations");
+}
+
+/// A specimen 50 % out of balance whose Newton iteration uses `scale` times
+/// the material's stiffness, 3 undamped iterations before the holds, and
+/// the first pseudo-step as `start` says.
+fn scaled_tangent(
+    scale: f64,
+    start: HoldStart,
+) -> (
+    Solver,
+    FirstAttemptFails<FixedTangent<LinearElastic>>,
+    LoadStep,
+) {
+    let mesh = Mesh::rectangle(0.05, 0.05, 4, 4).unwrap();
+    let inner = LinearElastic::with_initial_stress(
+        mesh.n_gauss_points(),
+        E,
+        0.25,
+        -1.5 * SIGMA3 * Matrix2::identity(),
+    );
+    let load = LoadStep::biaxial(&mesh, &Biaxial::from_strain_increment(&mesh, SIGMA3, 0.0));
+    let mut s = settings(0.5, 1e-3);
+    s.max_iterations = 60;
+    s.holds.after = 3;
+    s.holds.start = start;
+    let mat = FirstAttemptFails {
+        inner: FixedTangent {
+            inner,
+            d: scale * plane_strain_stiffness(E, 0.25),
+        },
+        attempts: 0,
+        min_steps: Vec::new(),
+        fail: Vec::new(),
+    };
+    (Solver::new(mesh, s).unwrap(), mat, load)
+}
+
+#[test]
+fn an_undamped_start_commits_the_last_iterate_as_the_first_pseudo_step() {
+    // A tangent 4× too stiff: each undamped correction leaves 3/4 of the
+    // residual (R − K (4K)⁻¹ R), so the attempt fails after 3 iterations
+    // with its ratio falling; that iterate is committed as it is. (The
+    // ratio's scale max(‖f_int‖, ‖f_ext‖) falls as the stresses relax from
+    // 1.5 σ₃ toward σ₃, so the ratio contracts by 0.78 per iteration here,
+    // measured; ± 0.05 around 3/4 allows that.)
+    let (mut solver, mut mat, load) = scaled_tangent(4.0, HoldStart::Undamped);
+    let rep = solver.step(&load, &mut mat).unwrap();
+    assert!(rep.failures.is_empty(), "{}", rep.failures.len());
+    let first = &rep.holds[0];
+    assert_eq!((first.from, first.to), (0.0, 1.0));
+    assert_eq!(first.iterations.len(), 3);
+    for w in first.iterations.windows(2) {
+        let c = w[1].force_ratio / w[0].force_ratio;
+        assert!((c - 0.75).abs() < 0.05, "contraction {c}");
+    }
+    // Holds only after it: the undamped attempt asked for no least step
+    // count, every later attempt for the holds' 37; no damped first step.
+    assert_eq!(mat.min_steps[0], 0);
+    assert!(
+        mat.min_steps[1..].iter().all(|&n| n == 37),
+        "{:?}",
+        mat.min_steps
+    );
+    assert!(rep.accepted_force_ratio() < 1e-3);
+    // The holds then start where the committed iterate left the residual:
+    // the first hold's first iterate is below it (one damped correction).
+    let left = first.iterations.last().unwrap().force_ratio;
+    assert!(
+        rep.holds
+            .get(1)
+            .map_or(rep.substeps[0].iterations[0].force_ratio, |h| h.iterations
+                [0]
+            .force_ratio)
+            < left
+    );
+
+    // The default start solves a damped first pseudo-step instead.
+    let (mut solver, mut mat, load) = scaled_tangent(4.0, HoldStart::Damped);
+    let rep = solver.step(&load, &mut mat).unwrap();
+    assert_eq!(rep.failures.len(), 1);
+    assert_eq!(&mat.min_steps[..2], &[0, 0]);
+}
+
+#[test]
+fn an_undamped_start_that_drifted_away_falls_back_to_the_damped_one() {
+    // A tangent 0.48 of the stiffness: each undamped correction overshoots
+    // and leaves (1 − 1/0.48) R ≈ −1.08 R, so the last iterate is worse than
+    // the first and is not kept; the damped first pseudo-step, whose own
+    // iteration contracts by 1 − (1 + 0.5·0.48)/(1.5·0.48) ≈ −0.72, takes
+    // over.
+    let (mut solver, mut mat, load) = scaled_tangent(0.48, HoldStart::Undamped);
+    let rep = solver.step(&load, &mut mat).unwrap();
+    assert_eq!(rep.failures.len(), 1);
+    let rows = &rep.failures[0].iterations;
+    assert!(rows.last().unwrap().force_ratio > rows[0].force_ratio);
+    assert_eq!(&mat.min_steps[..2], &[0, 0]);
+    assert!(rep.accepted_force_ratio() < 1e-3);
 }

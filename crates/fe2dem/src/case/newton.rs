@@ -111,6 +111,11 @@ pub struct NewtonTable {
     /// (once per pseudo-step; default) or "kept" (the one the first
     /// pseudo-step ended with, through all the holds).
     pub hold_tangent: HoldTangentKind,
+    /// `hold_start`: the first pseudo-step of the holds: "undamped" (the
+    /// undamped attempt's last iterate, committed as it is, where its force
+    /// ratio is finite and no larger than its first iterate's; default) or
+    /// "damped" (a damped solve of the whole sub-step, as before session 18).
+    pub hold_start: HoldStartKind,
     /// `secant_floor`: the secant stiffness along a probed direction is kept
     /// at or above this fraction of the base tangent's (default 0.05;
     /// negative values let the secant follow a softening cell).
@@ -172,6 +177,16 @@ pub enum HoldTangentKind {
     Kept,
 }
 
+/// `hold_start` ([`fem::HoldStart`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HoldStartKind {
+    /// A damped pseudo-step.
+    Damped,
+    /// The undamped attempt's last iterate.
+    Undamped,
+}
+
 /// When the relaxed, blend or FD tangent is recomputed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -217,6 +232,7 @@ impl Default for NewtonTable {
             hold_iterations: fem::Holds::default().iterations,
             hold_after: fem::Holds::default().after,
             hold_tangent: HoldTangentKind::PseudoStep,
+            hold_start: HoldStartKind::Undamped,
             secant_floor: 0.05,
             secant_base: SecantBase::Affine,
             secant_min_step: 0.1,
@@ -403,6 +419,10 @@ impl NewtonTable {
                 min_steps: n.hold_steps,
                 iterations: n.hold_iterations,
                 after: n.hold_after,
+                start: match n.hold_start {
+                    HoldStartKind::Damped => fem::HoldStart::Damped,
+                    HoldStartKind::Undamped => fem::HoldStart::Undamped,
+                },
             },
             ..Default::default()
         }

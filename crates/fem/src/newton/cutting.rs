@@ -91,13 +91,29 @@ impl Solver {
                             "load step {}: sub-step [{s:.6}, {to:.6}]: {reason}; trying damped holds",
                             step + 1
                         );
-                        report.failures.push(FailedAttempt {
-                            from: s,
-                            to,
-                            reason,
-                            iterations: rows,
-                        });
-                        match self.damped_substep(load, s, to, mat, &mut report)? {
+                        let start = self.undamped_start(&reason, &rows);
+                        if let Some(ratio) = start {
+                            // The last iterate is the first pseudo-step: its
+                            // cells are ready (the attempt's last evaluation).
+                            tracing::info!(
+                                "load step {}: sub-step [{s:.6}, {to:.6}]: its last undamped iterate (|R|/|f| = {ratio:.4e}) committed as the first pseudo-step",
+                                step + 1
+                            );
+                            self.commit(mat);
+                            report.holds.push(SubStep {
+                                from: s,
+                                to,
+                                iterations: rows,
+                            });
+                        } else {
+                            report.failures.push(FailedAttempt {
+                                from: s,
+                                to,
+                                reason,
+                                iterations: rows,
+                            });
+                        }
+                        match self.damped_substep(load, s, to, mat, &mut report, start)? {
                             HoldOutcome::Balanced => {
                                 s = to;
                                 continue;

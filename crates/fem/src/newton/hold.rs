@@ -5,6 +5,7 @@
 use super::Solver;
 use super::attempt::{Attempt, Damped, Reached};
 use super::report::{FailedAttempt, StepReport, SubStep};
+use super::settings::HoldStart;
 use crate::bc::LoadStep;
 use crate::error::{NewtonError, StepFailure};
 use crate::material::BatchMaterial;
@@ -19,9 +20,29 @@ pub(super) enum HoldOutcome {
 }
 
 impl Solver {
-    /// The sub-step [s, to] as damped pseudo-steps. An error after the
-    /// first commit fails the load step (the committed pseudo-steps cannot
-    /// be taken back).
+    /// Whether the undamped attempt that just failed with `reason` becomes
+    /// the first pseudo-step ([`HoldStart::Undamped`]): its last iterate's
+    /// force ratio, when that is finite and no larger than the first
+    /// iterate's (an attempt that drifted away is not kept).
+    pub(super) fn undamped_start(
+        &self,
+        reason: &StepFailure,
+        rows: &[super::IterationRecord],
+    ) -> Option<f64> {
+        if self.settings.holds.start != HoldStart::Undamped
+            || !matches!(reason, StepFailure::NotConverged { .. })
+        {
+            return None;
+        }
+        let (first, last) = (rows.first()?.force_ratio, rows.last()?.force_ratio);
+        (last.is_finite() && last <= first).then_some(last)
+    }
+
+    /// The sub-step [s, to] as damped pseudo-steps. `started`: the force
+    /// ratio of a first pseudo-step already committed (the undamped
+    /// attempt's last iterate), so that only holds remain. An error after
+    /// the first commit fails the load step (the committed pseudo-steps
+    /// cannot be taken back).
     pub(super) fn damped_substep<M: BatchMaterial>(
         &mut self,
         load: &LoadStep,
@@ -29,11 +50,12 @@ impl Solver {
         to: f64,
         mat: &mut M,
         report: &mut StepReport,
+        started: Option<f64>,
     ) -> Result<HoldOutcome, NewtonError> {
         let h = self.settings.holds;
         let (eta_min, eta_max) = (h.damping / ETA_RANGE, h.damping * ETA_RANGE);
         let mut eta = h.damping;
-        let mut last_ratio = f64::NAN;
+        let mut last_ratio = started.unwrap_or(f64::NAN);
         let mut holds = 0;
         loop {
             let first = last_ratio.is_nan();

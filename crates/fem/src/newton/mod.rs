@@ -63,7 +63,7 @@ mod state;
 
 pub use report::{FailedAttempt, IterationRecord, NoiseProbe, NoiseRow, StepReport, SubStep};
 pub(crate) use scratch::Scratch;
-pub use settings::{Criterion, Holds, NewtonSettings, Tangent};
+pub use settings::{Criterion, HoldStart, Holds, NewtonSettings, Tangent};
 pub use state::FemState;
 
 use crate::error::NewtonError;

@@ -148,6 +148,26 @@ pub struct Holds {
     /// evaluations runs the whole increment's DEM steps.
     #[serde(default = "default_hold_after")]
     pub after: usize,
+    /// What the first pseudo-step is: a damped Newton solve of the whole
+    /// sub-step, or the undamped attempt's last iterate committed as it is.
+    #[serde(default)]
+    pub start: HoldStart,
+}
+
+/// The first pseudo-step of the damped holds ([`Holds::start`]). The
+/// default of [`Holds`] is `Undamped`; settings serialised before the field
+/// existed read back as `Damped`, the scheme they ran with.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum HoldStart {
+    /// A damped pseudo-step over the sub-step's boundary increment, from the
+    /// committed state (up to `iterations` more evaluations of the whole
+    /// increment's DEM steps).
+    #[default]
+    Damped,
+    /// The undamped attempt's last iterate, committed as it is, when its
+    /// force ratio is finite and no larger than its first iterate's; else
+    /// as `Damped`. It saves the damped first pseudo-step's evaluations.
+    Undamped,
 }
 
 fn default_hold_after() -> usize {
@@ -177,6 +197,11 @@ impl Default for Holds {
             // (and 15) (docs/newton_study.md section 9).
             iterations: 5,
             after: 5,
+            // Case I to 2.2 % over heterogeneity seeds 1-4: 10 % fewer DEM
+            // steps (fewer on every seed), 9 % fewer iterations (more on one
+            // seed), 7 % less CPU than the damped start
+            // (docs/newton_study.md section 18).
+            start: HoldStart::Undamped,
         }
     }
 }
