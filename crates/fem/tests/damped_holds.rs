@@ -269,24 +269,7 @@ fn a_first_pseudo_step_that_cannot_start_falls_back_to_cutting() {
 /// residual is left after 3 iterations, far above the 1e-3 test).
 #[test]
 fn the_undamped_iteration_hands_over_to_the_holds_after_its_own_limit() {
-    let make = |damping: f64| {
-        let mesh = Mesh::rectangle(0.05, 0.05, 4, 4).unwrap();
-        let inner = LinearElastic::with_initial_stress(
-            mesh.n_gauss_points(),
-            E,
-            0.25,
-            -1.5 * SIGMA3 * Matrix2::identity(),
-        );
-        let load = LoadStep::biaxial(&mesh, &Biaxial::from_strain_increment(&mesh, SIGMA3, 0.0));
-        let mut s = settings(damping, 1e-3);
-        s.max_iterations = 60;
-        s.holds.after = 3;
-        let mat = FixedTangent {
-            inner,
-            d: 4.0 * plane_strain_stiffness(E, 0.25),
-        };
-        (Solver::new(mesh, s).unwrap(), mat, load)
-    };
+    let make = |damping: f64| scaled_tangent(4.0, damping, HoldStart::Damped);
     let (mut solver, mut mat, load) = make(0.5);
     let rep = solver.step(&load, &mut mat).unwrap();
     let first = &rep.failures[0];
@@ -310,10 +293,12 @@ fn the_undamped_iteration_hands_over_to_the_holds_after_its_own_limit() {
 }
 
 /// A specimen 50 % out of balance whose Newton iteration uses `scale` times
-/// the material's stiffness, 3 undamped iterations before the holds, and
-/// the first pseudo-step as `start` says.
+/// the material's stiffness, 3 undamped iterations (of at most 60) before
+/// holds of damping `damping` (0: off), and the first pseudo-step as
+/// `start` says.
 fn scaled_tangent(
     scale: f64,
+    damping: f64,
     start: HoldStart,
 ) -> (
     Solver,
@@ -328,7 +313,7 @@ fn scaled_tangent(
         -1.5 * SIGMA3 * Matrix2::identity(),
     );
     let load = LoadStep::biaxial(&mesh, &Biaxial::from_strain_increment(&mesh, SIGMA3, 0.0));
-    let mut s = settings(0.5, 1e-3);
+    let mut s = settings(damping, 1e-3);
     s.max_iterations = 60;
     s.holds.after = 3;
     s.holds.start = start;
@@ -352,7 +337,7 @@ fn an_undamped_start_commits_the_last_iterate_as_the_first_pseudo_step() {
     // ratio's scale max(‖f_int‖, ‖f_ext‖) falls as the stresses relax from
     // 1.5 σ₃ toward σ₃, so the ratio contracts by 0.78 per iteration here,
     // measured; ± 0.05 around 3/4 allows that.)
-    let (mut solver, mut mat, load) = scaled_tangent(4.0, HoldStart::Undamped);
+    let (mut solver, mut mat, load) = scaled_tangent(4.0, 0.5, HoldStart::Undamped);
     let rep = solver.step(&load, &mut mat).unwrap();
     assert!(rep.failures.is_empty(), "{}", rep.failures.len());
     let first = &rep.holds[0];
@@ -384,7 +369,7 @@ fn an_undamped_start_commits_the_last_iterate_as_the_first_pseudo_step() {
     );
 
     // The default start solves a damped first pseudo-step instead.
-    let (mut solver, mut mat, load) = scaled_tangent(4.0, HoldStart::Damped);
+    let (mut solver, mut mat, load) = scaled_tangent(4.0, 0.5, HoldStart::Damped);
     let rep = solver.step(&load, &mut mat).unwrap();
     assert_eq!(rep.failures.len(), 1);
     assert_eq!(&mat.min_steps[..2], &[0, 0]);
@@ -397,7 +382,7 @@ fn an_undamped_start_that_drifted_away_falls_back_to_the_damped_one() {
     // the first and is not kept; the damped first pseudo-step, whose own
     // iteration contracts by 1 − (1 + 0.5·0.48)/(1.5·0.48) ≈ −0.72, takes
     // over.
-    let (mut solver, mut mat, load) = scaled_tangent(0.48, HoldStart::Undamped);
+    let (mut solver, mut mat, load) = scaled_tangent(0.48, 0.5, HoldStart::Undamped);
     let rep = solver.step(&load, &mut mat).unwrap();
     assert_eq!(rep.failures.len(), 1);
     let rows = &rep.failures[0].iterations;
