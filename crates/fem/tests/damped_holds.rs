@@ -390,3 +390,29 @@ fn an_undamped_start_that_drifted_away_falls_back_to_the_damped_one() {
     assert_eq!(&mat.min_steps[..2], &[0, 0]);
     assert!(rep.accepted_force_ratio() < 1e-3);
 }
+
+#[test]
+fn an_undamped_any_start_keeps_a_drifted_iterate_and_the_holds_still_balance() {
+    // The 0.48 soft tangent again: the drifted last iterate (worse than the
+    // first) is committed all the same, and the first hold runs at η₀ —
+    // adapting η from the drifted ratio would shrink it until the damped
+    // iteration stopped contracting (docs/newton_study.md section 18).
+    let (mut solver, mut mat, load) = scaled_tangent(0.48, 0.5, HoldStart::UndampedAny);
+    let rep = solver.step(&load, &mut mat).unwrap();
+    assert!(rep.failures.is_empty(), "{}", rep.failures.len());
+    let first = &rep.holds[0];
+    let rows = &first.iterations;
+    assert!(rows.last().unwrap().force_ratio > rows[0].force_ratio);
+    assert_eq!(mat.min_steps[0], 0);
+    assert!(mat.min_steps[1..].iter().all(|&n| n == 37), "{:?}", mat.min_steps);
+    assert!(rep.accepted_force_ratio() < 1e-3);
+    // Every hold's last iterate below the one before it: the holds contract
+    // from the first on.
+    let ends: Vec<f64> = rep
+        .holds
+        .iter()
+        .chain(&rep.substeps)
+        .map(|h| h.iterations.last().unwrap().force_ratio)
+        .collect();
+    assert!(ends.windows(2).skip(1).all(|w| w[1] < w[0]), "{ends:?}");
+}

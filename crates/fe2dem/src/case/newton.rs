@@ -113,8 +113,10 @@ pub struct NewtonTable {
     pub hold_tangent: HoldTangentKind,
     /// `hold_start`: the first pseudo-step of the holds: "undamped" (the
     /// undamped attempt's last iterate, committed as it is, where its force
-    /// ratio is finite and no larger than its first iterate's; default) or
-    /// "damped" (a damped solve of the whole sub-step, as before session 18).
+    /// ratio is finite and no larger than its first iterate's; default),
+    /// "undamped_any" (that iterate whenever its ratio is finite, the first
+    /// hold after it at η₀) or "damped" (a damped solve of the whole
+    /// sub-step, as before session 18).
     pub hold_start: HoldStartKind,
     /// `secant_floor`: the secant stiffness along a probed direction is kept
     /// at or above this fraction of the base tangent's (default 0.05;
@@ -183,8 +185,10 @@ pub enum HoldTangentKind {
 pub enum HoldStartKind {
     /// A damped pseudo-step.
     Damped,
-    /// The undamped attempt's last iterate.
+    /// The undamped attempt's last iterate, unless it drifted away.
     Undamped,
+    /// The undamped attempt's last iterate whenever finite.
+    UndampedAny,
 }
 
 /// When the relaxed, blend or FD tangent is recomputed.
@@ -422,6 +426,7 @@ impl NewtonTable {
                 start: match n.hold_start {
                     HoldStartKind::Damped => fem::HoldStart::Damped,
                     HoldStartKind::Undamped => fem::HoldStart::Undamped,
+                    HoldStartKind::UndampedAny => fem::HoldStart::UndampedAny,
                 },
             },
             ..Default::default()

@@ -21,21 +21,25 @@ pub(super) enum HoldOutcome {
 
 impl Solver {
     /// Whether the undamped attempt that just failed with `reason` becomes
-    /// the first pseudo-step ([`HoldStart::Undamped`]): its last iterate's
-    /// force ratio, when that is finite and no larger than the first
-    /// iterate's (an attempt that drifted away is not kept).
+    /// the first pseudo-step: its last iterate's force ratio, when that is
+    /// finite and, with [`HoldStart::Undamped`], no larger than the first
+    /// iterate's (an attempt that drifted away is not kept);
+    /// [`HoldStart::UndampedAny`] keeps any finite one.
     pub(super) fn undamped_start(
         &self,
         reason: &StepFailure,
         rows: &[super::IterationRecord],
     ) -> Option<f64> {
-        if self.settings.holds.start != HoldStart::Undamped
-            || !matches!(reason, StepFailure::NotConverged { .. })
-        {
+        let any = match self.settings.holds.start {
+            HoldStart::Damped => return None,
+            HoldStart::Undamped => false,
+            HoldStart::UndampedAny => true,
+        };
+        if !matches!(reason, StepFailure::NotConverged { .. }) {
             return None;
         }
         let (first, last) = (rows.first()?.force_ratio, rows.last()?.force_ratio);
-        (last.is_finite() && last <= first).then_some(last)
+        (last.is_finite() && (any || last <= first)).then_some(last)
     }
 
     /// The sub-step [s, to] as damped pseudo-steps. `started`: the force
@@ -56,6 +60,14 @@ impl Solver {
         let (eta_min, eta_max) = (h.damping / ETA_RANGE, h.damping * ETA_RANGE);
         let mut eta = h.damping;
         let mut last_ratio = started.unwrap_or(f64::NAN);
+        // The ratio that η adapts from: the last pseudo-step's, except after
+        // an undamped start with `UndampedAny`, whose (possibly drifted)
+        // iterate is no reference, so that the first hold runs at η₀.
+        let mut reference = if h.start == HoldStart::UndampedAny {
+            f64::NAN
+        } else {
+            last_ratio
+        };
         let mut holds = 0;
         loop {
             let first = last_ratio.is_nan();
@@ -80,10 +92,11 @@ impl Solver {
                     // Switched evolution relaxation: the damping follows the
                     // residual, so that the pseudo-steps lengthen as the
                     // specimen nears equilibrium.
-                    if !first && last_ratio > 0.0 && ratio.is_finite() {
-                        eta = (eta * ratio / last_ratio).clamp(eta_min, eta_max);
+                    if !first && reference > 0.0 && ratio.is_finite() {
+                        eta = (eta * ratio / reference).clamp(eta_min, eta_max);
                     }
                     last_ratio = ratio;
+                    reference = ratio;
                     if holds == h.max_holds {
                         return Err(self.unbalanced(
                             report,

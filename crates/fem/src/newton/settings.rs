@@ -168,6 +168,10 @@ pub enum HoldStart {
     /// force ratio is finite and no larger than its first iterate's; else
     /// as `Damped`. It saves the damped first pseudo-step's evaluations.
     Undamped,
+    /// The undamped attempt's last iterate, committed whenever its force
+    /// ratio is finite, drifted or not; the first hold after it runs at
+    /// η₀, since a drifted iterate's ratio is no reference for adapting η.
+    UndampedAny,
 }
 
 fn default_hold_after() -> usize {
