@@ -393,6 +393,27 @@ def envelope(points):
     return -a / b if b != 0 else None
 
 
+# Table 3: (σ3, C*) in MPa, Cases IV-X.
+TABLE3_CSTAR = [(1, 8.7), (2, 9.6), (5, 12.1), (7.5, 14.0), (10, 15.6), (15, 18.7), (20, 22.8)]
+
+
+def single_cell_cstar():
+    """(p, q) at C* in Pa of the shipped type-A cells' drained biaxial
+    tests (cells_biaxial.md, written by tools/campaign/cells_biaxial.py)."""
+    f = os.path.join(KEEP, "cells_biaxial.md")
+    pts = []
+    if not os.path.isfile(f):
+        return pts
+    for line in open(f):
+        c = [x.strip() for x in line.strip().strip("|").split("|")]
+        if len(c) > 4 and c[0] == "shipped" and c[1].startswith("A_"):
+            try:
+                pts.append((float(c[3]) * 1e6, float(c[4]) * 1e6))
+            except ValueError:
+                pass
+    return pts
+
+
 def which_cells():
     """The single-cell drained biaxial tests of both cell sets
     (tools/campaign/cells_biaxial.py) beside Table 3's C*, and the calibrated
@@ -605,12 +626,32 @@ def main():
                    f"{verdict_rel(PAPER_P_STAR_SPECIMEN, None if v is None else v / 1e6, PSTAR_TOL)} |")
     else:
         out.append(f"| hydrostatic specimen P* (Fig. 9) | {PAPER_P_STAR_SPECIMEN} MPa | not run yet | – |")
+    # Fig. 12's envelope is the paper's pure-DEM one (single cells in drained
+    # biaxial tests); Table 3's C* are the specimens'. Both are fitted, and
+    # Table 3's own points too, so that the two readings stand side by side.
+    cells = single_cell_cstar()
+    e = envelope(cells)
+    out.append(f"| envelope P* (Fig. 12 as the paper made it: single type-A cells, drained biaxial, linear fit) | "
+               f"{PAPER_P_STAR_ENVELOPE_A} MPa | "
+               + (f"{e / 1e6:.1f} MPa from {len(cells)} cells" if e else f"– ({len(cells)} C* points)")
+               + f" | {verdict_rel(PAPER_P_STAR_ENVELOPE_A, None if e is None else e / 1e6, PSTAR_TOL)} |")
     e = envelope(cstar_points)
-    out.append(f"| envelope P* (Fig. 12, linear fit of the C* of IV–X) | {PAPER_P_STAR_ENVELOPE_A} MPa | "
+    t3 = envelope([(c * 1e6, 2 * (c - s3) * 1e6) for s3, c in TABLE3_CSTAR])
+    out.append(f"| envelope P* (the specimens' C* of IV–X, as Table 3; the paper's Table 3 points give "
+               f"{t3 / 1e6:.1f} MPa) | {PAPER_P_STAR_ENVELOPE_A} MPa | "
                + (f"{e / 1e6:.1f} MPa from {len(cstar_points)} points" if e else
                   f"– ({len(cstar_points)} C* points; two are needed)")
                + f" | {verdict_rel(PAPER_P_STAR_ENVELOPE_A, None if e is None else e / 1e6, PSTAR_TOL)} |")
-    out.append("")
+    out += ["",
+            "Two readings of the envelope. Fig. 12's yield points, and so its P* = 28.3 MPa, "
+            "come from pure-DEM biaxial tests of the RVE alone (the paper's caption). Table 3 "
+            "sets its C* beside the specimens' Cases IV–X and refers to Fig. 9 for the "
+            "definition; whether they are the specimens' C* or the single cell's at the same σ3, "
+            "the paper does not say. The first row is Fig. 12's construction on the shipped "
+            "cells (\"Which cells\"); the second fits the specimens' C*. Table 3's own points, "
+            "fitted the same way, cross q = 0 at the value in the row's label, near but not at "
+            "Fig. 12's 28.3 MPa. Either way fe2dem's envelope is about a quarter low, as its "
+            "cells' isotropic knee is.", ""]
     out += mesh_study()
     out += seed_scatter()
     out += sections
