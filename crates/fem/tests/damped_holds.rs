@@ -76,6 +76,7 @@ fn settings(eta: f64, tol: f64) -> NewtonSettings {
             min_steps: 37,
             iterations: 5,
             after: 5,
+            stall: 0.0,
             start: HoldStart::Damped,
         },
         ..Default::default()
@@ -305,6 +306,22 @@ fn scaled_tangent(
     FirstAttemptFails<FixedTangent<LinearElastic>>,
     LoadStep,
 ) {
+    stalling(scale, damping, start, 0.0, 3)
+}
+
+/// [`scaled_tangent`] with the undamped iteration's stall test at `stall`
+/// and `after` undamped iterations.
+fn stalling(
+    scale: f64,
+    damping: f64,
+    start: HoldStart,
+    stall: f64,
+    after: usize,
+) -> (
+    Solver,
+    FirstAttemptFails<FixedTangent<LinearElastic>>,
+    LoadStep,
+) {
     let mesh = Mesh::rectangle(0.05, 0.05, 4, 4).unwrap();
     let inner = LinearElastic::with_initial_stress(
         mesh.n_gauss_points(),
@@ -315,8 +332,9 @@ fn scaled_tangent(
     let load = LoadStep::biaxial(&mesh, &Biaxial::from_strain_increment(&mesh, SIGMA3, 0.0));
     let mut s = settings(damping, 1e-3);
     s.max_iterations = 60;
-    s.holds.after = 3;
+    s.holds.after = after;
     s.holds.start = start;
+    s.holds.stall = stall;
     let mat = FirstAttemptFails {
         inner: FixedTangent {
             inner,
@@ -415,4 +433,24 @@ fn an_undamped_any_start_keeps_a_drifted_iterate_and_the_holds_still_balance() {
         .map(|h| h.iterations.last().unwrap().force_ratio)
         .collect();
     assert!(ends.windows(2).skip(1).all(|w| w[1] < w[0]), "{ends:?}");
+}
+
+#[test]
+fn a_stalled_undamped_iteration_is_handed_to_the_holds_at_once() {
+    // hold_stall = 0.9, 5 undamped iterations: with the 0.48 soft tangent
+    // the ratio falls once (0.44 → 0.27, measured: its scale changes as the
+    // stresses move) and then grows (0.54), so the third iterate stalls and
+    // the holds (from that iterate, kept by `UndampedAny`) take over after 3
+    // of the 5; they balance as without the stall test.
+    let (mut solver, mut mat, load) = stalling(0.48, 0.5, HoldStart::UndampedAny, 0.9, 5);
+    let rep = solver.step(&load, &mut mat).unwrap();
+    let r: Vec<f64> = rep.holds[0].iterations.iter().map(|r| r.force_ratio).collect();
+    assert_eq!(rep.holds[0].iterations.len(), 3, "{r:?}");
+    assert!(rep.accepted_force_ratio() < 1e-3);
+    // The 4× stiff tangent contracts by ≈ 0.78 per iteration, under 0.9:
+    // no stall, all 5 undamped iterations run.
+    let (mut solver, mut mat, load) = stalling(4.0, 0.5, HoldStart::UndampedAny, 0.9, 5);
+    let rep = solver.step(&load, &mut mat).unwrap();
+    assert_eq!(rep.holds[0].iterations.len(), 5);
+    assert!(rep.accepted_force_ratio() < 1e-3);
 }

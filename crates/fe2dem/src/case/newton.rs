@@ -106,6 +106,10 @@ pub struct NewtonTable {
     /// which stays the limit with holds off or when they cannot start).
     /// Default 5.
     pub hold_after: usize,
+    /// `hold_stall`: the undamped iteration is handed to the holds sooner,
+    /// from its second iteration on, when an iterate's force ratio is above
+    /// this fraction of the one before; in [0, 1], 0 off (default).
+    pub hold_stall: f64,
     /// `hold_tangent`: how often a damped hold recomputes the relaxed or
     /// blend tangent: "evaluation" (as `tangent_every` says), "pseudo_step"
     /// (once per pseudo-step; default) or "kept" (the one the first
@@ -235,6 +239,7 @@ impl Default for NewtonTable {
             hold_steps: fem::Holds::default().min_steps,
             hold_iterations: fem::Holds::default().iterations,
             hold_after: fem::Holds::default().after,
+            hold_stall: fem::Holds::default().stall,
             hold_tangent: HoldTangentKind::PseudoStep,
             hold_start: HoldStartKind::Undamped,
             secant_floor: 0.05,
@@ -332,6 +337,15 @@ impl NewtonTable {
             MAX_ITERATIONS,
         )?;
         in_range(text, source, "hold_after", n.hold_after, 1, MAX_ITERATIONS)?;
+        if !(n.hold_stall.is_finite() && (0.0..=1.0).contains(&n.hold_stall)) {
+            return Err(key_err(
+                text,
+                source,
+                "newton",
+                "hold_stall",
+                format!("must be in [0, 1] (0: off), found {}", n.hold_stall),
+            ));
+        }
         if let Err((key, reason)) = self.cell_options().validate() {
             return Err(key_err(text, source, "newton", key, reason));
         }
@@ -423,6 +437,7 @@ impl NewtonTable {
                 min_steps: n.hold_steps,
                 iterations: n.hold_iterations,
                 after: n.hold_after,
+                stall: n.hold_stall,
                 start: match n.hold_start {
                     HoldStartKind::Damped => fem::HoldStart::Damped,
                     HoldStartKind::Undamped => fem::HoldStart::Undamped,

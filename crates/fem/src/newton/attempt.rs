@@ -169,6 +169,21 @@ impl Solver {
             if settings.criterion.met(displacement_ratio, force_ratio) {
                 return Ok((rows, Reached::Equilibrium));
             }
+            // The undamped iteration has stalled: the holds take it over now
+            // rather than after `after` iterations.
+            let stall = settings.holds.stall;
+            if damped.is_none()
+                && settings.holds.enabled()
+                && stall > 0.0
+                && iteration < limit
+                && rows.len() >= 2
+                && force_ratio > stall * rows[rows.len() - 2].force_ratio
+            {
+                tracing::debug!(
+                    "  undamped iteration stalled (|R|/|f| above {stall} of the one before): handed to the holds"
+                );
+                return Err(not_converged(rows));
+            }
             if let Some(d) = damped
                 && (iteration >= d.iterations
                     || settings.criterion.met(displacement_ratio, damped_ratio))
@@ -176,18 +191,23 @@ impl Solver {
                 return Ok((rows, Reached::PseudoStep));
             }
         }
-        let last = rows.last().copied().unwrap_or(IterationRecord {
-            iteration: 0,
-            displacement_ratio: f64::NAN,
-            force_ratio: f64::NAN,
-        });
-        Err(Attempt::Retry(
-            StepFailure::NotConverged {
-                iterations: limit,
-                displacement_ratio: last.displacement_ratio,
-                force_ratio: last.force_ratio,
-            },
-            rows,
-        ))
+        Err(not_converged(rows))
     }
+}
+
+/// The attempt that ran `rows` and did not converge.
+fn not_converged(rows: Vec<IterationRecord>) -> Attempt {
+    let last = rows.last().copied().unwrap_or(IterationRecord {
+        iteration: 0,
+        displacement_ratio: f64::NAN,
+        force_ratio: f64::NAN,
+    });
+    Attempt::Retry(
+        StepFailure::NotConverged {
+            iterations: rows.len(),
+            displacement_ratio: last.displacement_ratio,
+            force_ratio: last.force_ratio,
+        },
+        rows,
+    )
 }

@@ -148,6 +148,11 @@ pub struct Holds {
     /// evaluations runs the whole increment's DEM steps.
     #[serde(default = "default_hold_after")]
     pub after: usize,
+    /// Stall test of the undamped iteration: from its second iteration on,
+    /// it is handed to the holds as soon as an iterate's force ratio is
+    /// above `stall` times the one before (0: off, `after` alone decides).
+    #[serde(default)]
+    pub stall: f64,
     /// What the first pseudo-step is: a damped Newton solve of the whole
     /// sub-step, or the undamped attempt's last iterate committed as it is.
     #[serde(default)]
@@ -201,6 +206,7 @@ impl Default for Holds {
             // (and 15) (docs/newton_study.md section 9).
             iterations: 5,
             after: 5,
+            stall: 0.0,
             // Case I to 2.2 % over heterogeneity seeds 1-4: 10 % fewer DEM
             // steps (fewer on every seed), 9 % fewer iterations (more on one
             // seed), 7 % less CPU than the damped start
