@@ -109,6 +109,28 @@ pub fn contact_stiffness(rve: &Rve, p: usize, rule: SlidingRule) -> ContactStiff
     }
 }
 
+/// The stiffness rule of every contact of `rve` as the relaxed tangent
+/// takes it, written to `key` (cleared first): the disk count, then per
+/// active pair that carries stiffness its disks and the exact k_n, k_t or
+/// slope it enters with. Two
+/// states of one cell with equal keys have the same K_ff up to the contact
+/// geometry (branch vectors and normals), which a hold barely moves.
+pub fn stiffness_key(rve: &Rve, rule: SlidingRule, key: &mut Vec<u64>) {
+    key.clear();
+    key.push(rve.len() as u64);
+    for p in rve.pairs.active() {
+        let ij = (u64::from(rve.pairs.i[p]) << 32) | u64::from(rve.pairs.j[p]);
+        let (a, b) = match contact_stiffness(rve, p, rule) {
+            // Carries nothing, and K_ff holds nothing of it.
+            ContactStiffness::None => continue,
+            ContactStiffness::Stick { kn, kt } => (kn.to_bits(), kt.to_bits()),
+            // The sign bit of a slope of 0 is set apart from a stick's k_t.
+            ContactStiffness::Slide { kn, slope } => (kn.to_bits(), !slope.to_bits()),
+        };
+        key.extend_from_slice(&[ij, a, b]);
+    }
+}
+
 impl ContactStiffness {
     /// K_c in the global frame (row-major 2×2) for normal n (t = n turned +90°):
     /// −dF = K_c Δ.

@@ -424,3 +424,46 @@ fn reference_cell_cholesky_layout_matches_lu() {
     assert_eq!(first, again);
     assert_eq!(first, free);
 }
+
+/// The stiffness key (what `hold_tangent = "on_change"` compares): equal for
+/// one state and for the same state moved a little, different when one
+/// contact starts to slide, or slides the other way under the Coulomb rule,
+/// or opens.
+#[test]
+fn stiffness_key_follows_each_contacts_rule() {
+    use dem::tangent::stiffness_key;
+    let key = |rve: &Rve, rule| {
+        let mut k = Vec::new();
+        stiffness_key(rve, rule, &mut k);
+        k
+    };
+    let stuck = square(false);
+    let base = key(&stuck, SlidingRule::Free);
+    assert!(base.len() > 1 && base.len() <= 1 + 3 * stuck.pairs.active().count());
+    let mut moved = stuck.clone();
+    moved.parts.pos[0][0] += 1e-9 * a();
+    assert_eq!(key(&moved, SlidingRule::Free), base, "geometry alone");
+    let plus = horizontal_sliding(1.0);
+    assert_ne!(key(&plus, SlidingRule::Free), base, "sliding");
+    let minus = horizontal_sliding(-1.0);
+    assert_eq!(
+        key(&minus, SlidingRule::Free),
+        key(&plus, SlidingRule::Free),
+        "the free rule has no sign"
+    );
+    assert_ne!(
+        key(&minus, SlidingRule::Coulomb),
+        key(&plus, SlidingRule::Coulomb),
+        "the Coulomb slider has one"
+    );
+    // A bond that breaks into a sticking contact of the same k_n, k_t (the
+    // linear bond law) leaves the key, and K_ff, as they were; one that
+    // opens does not.
+    let bonded = square(true);
+    let mut broken = bonded.clone();
+    let p = broken.pairs.active().next().unwrap();
+    broken.pairs.state[p] = PairState::Frictional;
+    assert_eq!(key(&broken, SlidingRule::Free), key(&bonded, SlidingRule::Free));
+    broken.pairs.state[p] = PairState::Open;
+    assert_ne!(key(&broken, SlidingRule::Free), key(&bonded, SlidingRule::Free));
+}

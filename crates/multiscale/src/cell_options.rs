@@ -159,6 +159,11 @@ pub enum HoldTangent {
     /// Kept through the holds: the tangent of the first pseudo-step's
     /// last evaluation (the one its commit left), once per damped sub-step.
     Kept,
+    /// As `PseudoStep`, but a cell whose contacts all enter with the same
+    /// stiffness as at its last tangent in this sub-step
+    /// ([`dem::tangent::stiffness_key`]) reuses that tangent: only the
+    /// contact geometry, which a hold barely moves, is left as it was.
+    OnChange,
 }
 
 impl CellOptions {

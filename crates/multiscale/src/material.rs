@@ -97,6 +97,15 @@ struct PointScratch {
     /// The tangent of this attempt is computed once (a damped hold,
     /// [`HoldTangent`]), whatever `per_iteration` says.
     once: bool,
+    /// [`HoldTangent::OnChange`] in a hold: the last relaxed tangent of
+    /// this sub-step and the stiffness key it was computed at (cleared by
+    /// every attempt that is not a hold).
+    on_change: bool,
+    last: Option<Matrix4<f64>>,
+    last_key: Vec<u64>,
+    key: Vec<u64>,
+    /// The last evaluation reused `last`.
+    reused: bool,
 }
 
 impl PointScratch {
@@ -147,6 +156,32 @@ fn relaxed_or_affine(
     }
 }
 
+/// The relaxed tangent of `cell`, or, in a hold with
+/// [`HoldTangent::OnChange`], the point's last one where every contact
+/// enters with the stiffness it had then.
+fn relaxed_on_change(
+    cell: &Rve,
+    sliding: SlidingRule,
+    point: &mut PointScratch,
+    fallback: &mut bool,
+) -> Matrix4<f64> {
+    if !point.on_change {
+        return relaxed_or_affine(cell, sliding, &mut point.cache, fallback);
+    }
+    dem::tangent::stiffness_key(cell, sliding, &mut point.key);
+    if let Some(d) = point.last
+        && point.key == point.last_key
+    {
+        point.reused = true;
+        return d;
+    }
+    let d = relaxed_or_affine(cell, sliding, &mut point.cache, fallback);
+    // A fallback (affine) tangent is not kept: the next hold tries again.
+    point.last = (!*fallback).then_some(d);
+    std::mem::swap(&mut point.key, &mut point.last_key);
+    d
+}
+
 /// Largest |∇Δu_ij| a cell is evaluated at: beyond it the material
 /// reports a failure and the Newton driver cuts the step.
 pub const MAX_INCREMENT: f64 = 0.05;
@@ -193,6 +228,10 @@ pub struct WorkCounters {
     /// ([`StepRule::PerAttempt`]).
     #[serde(default)]
     pub step_refixes: u64,
+    /// Relaxed tangents of the holds taken over from the cell's last one
+    /// ([`HoldTangent::OnChange`]).
+    #[serde(default)]
+    pub tangents_reused: u64,
 }
 
 /// The committed state of every Gauss point: everything a checkpoint of the
@@ -415,6 +454,7 @@ impl DemMaterial {
     fn reset_attempt(&mut self) {
         for p in &mut self.points {
             p.reset(false);
+            p.last = None;
         }
     }
 
@@ -572,13 +612,16 @@ impl BatchMaterial for DemMaterial {
         // Where the DEM work goes (undamped iterations, pseudo-steps,
         // holds): read beside the solver's iteration lines at -vv.
         tracing::debug!(
-            "    cell evaluation: {steps} DEM steps, at most {} per cell, least {} (hold)",
+            "    cell evaluation: {steps} DEM steps, at most {} per cell, least {} (hold); {} tangents reused",
             self.trial_steps.iter().max().copied().unwrap_or(0),
-            self.points.first().map_or(0, |p| p.min_steps)
+            self.points.first().map_or(0, |p| p.min_steps),
+            self.points.iter().filter(|p| p.reused).count()
         );
         for p in &mut self.points {
             c.tangent_fallbacks += p.fallback as u64;
+            c.tangents_reused += p.reused as u64;
             p.fallback = false;
+            p.reused = false;
         }
         if let Some((g, what)) = out
             .iter()
@@ -601,6 +644,10 @@ impl BatchMaterial for DemMaterial {
             p.reset(hold && rule == HoldTangent::Kept);
             p.min_steps = min_steps;
             p.once = hold && rule != HoldTangent::Evaluation;
+            p.on_change = hold && rule == HoldTangent::OnChange;
+            if !hold {
+                p.last = None;
+            }
         }
     }
 
@@ -685,7 +732,7 @@ fn evaluate_point(
         } => match (point.fd, (per_iteration && !point.once) || zero) {
             (Some(d), false) => d,
             _ => {
-                let d = relaxed_or_affine(trial, sliding, &mut point.cache, &mut fallback);
+                let d = relaxed_on_change(trial, sliding, point, &mut fallback);
                 point.fd = (!zero).then_some(d);
                 d
             }
@@ -697,7 +744,7 @@ fn evaluate_point(
         } => match (point.fd, (per_iteration && !point.once) || zero) {
             (Some(d), false) => d,
             _ => {
-                let r = relaxed_or_affine(trial, sliding, &mut point.cache, &mut fallback);
+                let r = relaxed_on_change(trial, sliding, point, &mut fallback);
                 let d = r * (1.0 - weight) + homogenize::tangent(trial) * weight;
                 point.fd = (!zero).then_some(d);
                 d

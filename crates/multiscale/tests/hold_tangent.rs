@@ -93,3 +93,40 @@ fn an_undamped_attempt_after_kept_holds_computes_its_own_tangent() {
     mat.begin_attempt(0);
     assert_ne!(tangent(&mut mat, -1e-3), a);
 }
+
+/// "on_change": a hold reuses the cell's last tangent of the sub-step while
+/// every contact keeps its stiffness rule, and counts it; the first hold and
+/// any attempt that is not a hold compute their own. The holds here move the
+/// cell by 1e-6 (no contact forms, breaks or starts to slide; at 1e-4 one
+/// new sliding contact forms on this cell, and the key sees it).
+#[test]
+fn on_change_reuses_the_last_hold_tangent_while_the_contacts_keep_their_rules() {
+    let run = |rule| {
+        let mut mat = material(rule);
+        mat.begin_attempt(0);
+        let a = tangent(&mut mat, -1.2e-3);
+        mat.commit();
+        mat.begin_attempt(2);
+        let h1 = tangent(&mut mat, -1e-6);
+        mat.commit();
+        mat.begin_attempt(2);
+        let h2 = tangent(&mut mat, -1e-6);
+        mat.commit();
+        mat.begin_attempt(0);
+        let b = tangent(&mut mat, -1e-3);
+        mat.commit();
+        mat.begin_attempt(2);
+        let h3 = tangent(&mut mat, -1e-6);
+        ([a, h1, h2, b, h3], mat.counters().tangents_reused)
+    };
+    let ([a, h1, h2, b, h3], n) = run(HoldTangent::PseudoStep);
+    assert_eq!(n, 0);
+    // Each hold's tangent differs in its bits: the geometry moved.
+    assert_ne!(h2, h1);
+    let ([oa, o1, o2, ob, o3], n) = run(HoldTangent::OnChange);
+    // Outside the holds, and at the first hold of a sub-step, as before.
+    assert_eq!((oa, o1, ob, o3), (a, h1, b, h3));
+    // The second hold takes the first one's over.
+    assert_eq!(o2, o1);
+    assert_eq!(n, 1);
+}

@@ -112,7 +112,9 @@ pub struct NewtonTable {
     pub hold_stall: f64,
     /// `hold_tangent`: how often a damped hold recomputes the relaxed or
     /// blend tangent: "evaluation" (as `tangent_every` says), "pseudo_step"
-    /// (once per pseudo-step; default) or "kept" (the one the first
+    /// (once per pseudo-step; default), "on_change" (once per pseudo-step
+    /// where a contact's stiffness changed since the cell's last tangent in
+    /// the sub-step, else that one) or "kept" (the one the first
     /// pseudo-step ended with, through all the holds).
     pub hold_tangent: HoldTangentKind,
     /// `hold_start`: the first pseudo-step of the holds: "undamped" (the
@@ -181,6 +183,8 @@ pub enum HoldTangentKind {
     PseudoStep,
     /// Kept through the holds.
     Kept,
+    /// Once per pseudo-step where the cell's contact stiffnesses changed.
+    OnChange,
 }
 
 /// `hold_start` ([`fem::HoldStart`]).
@@ -490,6 +494,7 @@ impl NewtonTable {
                 HoldTangentKind::Evaluation => multiscale::HoldTangent::Evaluation,
                 HoldTangentKind::PseudoStep => multiscale::HoldTangent::PseudoStep,
                 HoldTangentKind::Kept => multiscale::HoldTangent::Kept,
+                HoldTangentKind::OnChange => multiscale::HoldTangent::OnChange,
             },
         }
     }
