@@ -228,10 +228,6 @@ pub struct WorkCounters {
     /// ([`StepRule::PerAttempt`]).
     #[serde(default)]
     pub step_refixes: u64,
-    /// Relaxed tangents of the holds taken over from the cell's last one
-    /// ([`HoldTangent::OnChange`]).
-    #[serde(default)]
-    pub tangents_reused: u64,
 }
 
 /// The committed state of every Gauss point: everything a checkpoint of the
@@ -397,6 +393,8 @@ pub struct DemMaterial {
     points: Vec<PointScratch>,
     /// Wall time spent in `evaluate` (s); not part of the state.
     eval_seconds: f64,
+    /// Hold tangents reused (`HoldTangent::OnChange`); not part of the state.
+    tangents_reused: u64,
     /// Cells evaluated so far, counted as they finish (for a live progress
     /// display from another thread; not part of the state).
     progress: std::sync::Arc<std::sync::atomic::AtomicU64>,
@@ -436,6 +434,7 @@ impl DemMaterial {
             options: CellOptions::default(),
             points: (0..n).map(|_| PointScratch::default()).collect(),
             eval_seconds: 0.0,
+            tangents_reused: 0,
             progress: Default::default(),
         }
     }
@@ -456,6 +455,13 @@ impl DemMaterial {
             p.reset(false);
             p.last = None;
         }
+    }
+
+    /// Relaxed tangents of the holds taken over from the cell's last one
+    /// ([`HoldTangent::OnChange`]) since this material was made (not part of
+    /// the checkpointed counters).
+    pub fn tangents_reused(&self) -> u64 {
+        self.tangents_reused
     }
 
     /// Wall time spent evaluating cells (restore, DEM steps,
@@ -619,8 +625,8 @@ impl BatchMaterial for DemMaterial {
         );
         for p in &mut self.points {
             c.tangent_fallbacks += p.fallback as u64;
-            c.tangents_reused += p.reused as u64;
             p.fallback = false;
+            self.tangents_reused += p.reused as u64;
             p.reused = false;
         }
         if let Some((g, what)) = out

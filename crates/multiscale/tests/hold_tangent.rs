@@ -117,7 +117,7 @@ fn on_change_reuses_the_last_hold_tangent_while_the_contacts_keep_their_rules() 
         mat.commit();
         mat.begin_attempt(2);
         let h3 = tangent(&mut mat, -1e-6);
-        ([a, h1, h2, b, h3], mat.counters().tangents_reused)
+        ([a, h1, h2, b, h3], mat.tangents_reused())
     };
     let ([a, h1, h2, b, h3], n) = run(HoldTangent::PseudoStep);
     assert_eq!(n, 0);

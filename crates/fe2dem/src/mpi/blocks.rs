@@ -48,7 +48,6 @@ pub(crate) fn join_counters(blocks: &[WorkCounters]) -> WorkCounters {
         c.dem_steps += b.dem_steps;
         c.tangent_fallbacks += b.tangent_fallbacks;
         c.step_refixes += b.step_refixes;
-        c.tangents_reused += b.tangents_reused;
     }
     c
 }
