@@ -865,6 +865,14 @@ fn hold_keys_out_of_range_are_refused_naming_the_key_and_line() {
             "hold_tangent = \"sometimes\"",
             "newton.hold_tangent",
         ),
+        ("hold_stall", "hold_stall = 1.5", "newton.hold_stall"),
+        ("hold_stall_neg", "hold_stall = -0.1", "newton.hold_stall"),
+        ("hold_stall_nan", "hold_stall = nan", "newton.hold_stall"),
+        (
+            "hold_start",
+            "hold_start = \"undamped_all\"",
+            "newton.hold_start",
+        ),
     ] {
         refused_edit(
             tag,
