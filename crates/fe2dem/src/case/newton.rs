@@ -117,12 +117,12 @@ pub struct NewtonTable {
     /// the sub-step, else that one) or "kept" (the one the first
     /// pseudo-step ended with, through all the holds).
     pub hold_tangent: HoldTangentKind,
-    /// `hold_start`: the first pseudo-step of the holds: "undamped" (the
-    /// undamped attempt's last iterate, committed as it is, where its force
-    /// ratio is finite and no larger than its first iterate's; default),
-    /// "undamped_any" (that iterate whenever its ratio is finite, the first
-    /// hold after it at η₀) or "damped" (a damped solve of the whole
-    /// sub-step, as before session 18).
+    /// `hold_start`: the first pseudo-step of the holds: "undamped_any"
+    /// (the undamped attempt's last iterate, committed as it is whenever its
+    /// force ratio is finite, the first hold after it at η₀; default since
+    /// session 19), "undamped" (that iterate only where its ratio is no
+    /// larger than its first iterate's; the session-18 default) or "damped"
+    /// (a damped solve of the whole sub-step, as before session 18).
     pub hold_start: HoldStartKind,
     /// `secant_floor`: the secant stiffness along a probed direction is kept
     /// at or above this fraction of the base tangent's (default 0.05;
@@ -245,7 +245,7 @@ impl Default for NewtonTable {
             hold_after: fem::Holds::default().after,
             hold_stall: fem::Holds::default().stall,
             hold_tangent: HoldTangentKind::PseudoStep,
-            hold_start: HoldStartKind::Undamped,
+            hold_start: HoldStartKind::UndampedAny,
             secant_floor: 0.05,
             secant_base: SecantBase::Affine,
             secant_min_step: 0.1,

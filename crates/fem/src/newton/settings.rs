@@ -160,8 +160,8 @@ pub struct Holds {
 }
 
 /// The first pseudo-step of the damped holds ([`Holds::start`]). The
-/// default of [`Holds`] is `Undamped`; settings serialised before the field
-/// existed read back as `Damped`, the scheme they ran with.
+/// default of [`Holds`] is `UndampedAny`; settings serialised before the
+/// field existed read back as `Damped`, the scheme they ran with.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum HoldStart {
     /// A damped pseudo-step over the sub-step's boundary increment, from the
@@ -207,11 +207,13 @@ impl Default for Holds {
             iterations: 5,
             after: 5,
             stall: 0.0,
-            // Case I to 2.2 % over heterogeneity seeds 1-4: 10 % fewer DEM
-            // steps (fewer on every seed), 9 % fewer iterations (more on one
-            // seed), 7 % less CPU than the damped start
-            // (docs/newton_study.md section 18).
-            start: HoldStart::Undamped,
+            // Case I to 2.2 % over heterogeneity seeds 1-4: the undamped
+            // start took 10 % fewer DEM steps than the damped one (section
+            // 18 of docs/newton_study.md), and keeping its iterate whenever
+            // finite 11 % fewer again (fewer on every seed), with 4 % fewer
+            // iterations; Case I in full 13 % fewer DEM steps and 15 % fewer
+            // iterations, every step balanced (section 19).
+            start: HoldStart::UndampedAny,
         }
     }
 }
