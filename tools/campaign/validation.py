@@ -414,6 +414,16 @@ def single_cell_cstar():
     return pts
 
 
+def rerun_in_session_19():
+    """The kept cases whose case.toml names session 18's hold settings."""
+    names = []
+    for case in CASES:
+        f = os.path.join(KEEP, case, "case.toml")
+        if os.path.isfile(f) and 'hold_start = "undamped"' in open(f).read():
+            names.append(case[5:])
+    return ", ".join(names) if names else "(none)"
+
+
 def which_cells():
     """The single-cell drained biaxial tests of both cell sets
     (tools/campaign/cells_biaxial.py) beside Table 3's C*, and the calibrated
@@ -538,10 +548,14 @@ def main():
            "- Cases: `cases/CASE.toml` as shipped, with their shipped cells (\"Which cells\"",
            "  below says why not the calibrated ones). Newton: the shipped defaults",
            "  (`docs/model.md`), every step tested on the force residual ‖R‖/‖f‖ ≤ 1e-2,",
-           "  nothing accepted out of balance. The kept runs were made before session",
-           "  14, with the holds' tangent at every evaluation (`hold_tangent =",
-           "  \"evaluation\"`, then the default; each kept `case.toml` names it); the",
-           "  default is now once per pseudo-step (`docs/newton_study.md` section 17).",
+           "  nothing accepted out of balance. Each kept `case.toml` names the",
+           "  settings its run used. Cases " + rerun_in_session_19() + " were rerun in session 19",
+           "  with session 18's defaults (`hold_tangent = \"pseudo_step\"`,",
+           "  `hold_start = \"undamped\"`); the others were",
+           "  made before session 14, with the holds' tangent at every evaluation",
+           "  (`hold_tangent = \"evaluation\"`, `hold_start = \"damped\"`). The",
+           "  defaults have moved on since (`docs/newton_study.md` sections 17–19);",
+           "  they change the cost and the path past a peak, not the force test.",
            "  A case run only part of the way (a first",
            "  pass to the paper's strains of interest) says so in its line \"to ε1 = …\".",
            "- C*: the report's departure rule (`docs/model.md`, \"Drained biaxial test and C*\") against the",
