@@ -150,11 +150,10 @@ pub enum HoldTangent {
     /// iterations as once per pseudo-step (within 2 %) but 1.6–2.1 times
     /// the CPU (`docs/newton_study.md` section 17).
     Evaluation,
-    /// Once per pseudo-step, at its first evaluation. The default: the
-    /// later evaluations of a pseudo-step, 2 DEM steps each, reuse its
-    /// tangent, so a hold costs little more than its DEM steps
-    /// (`docs/newton_study.md` section 17).
-    #[default]
+    /// Once per pseudo-step, at its first evaluation: the later
+    /// evaluations of a pseudo-step, 2 DEM steps each, reuse its tangent,
+    /// so a hold costs little more than its DEM steps
+    /// (`docs/newton_study.md` section 17). The default of sessions 14-18.
     PseudoStep,
     /// Kept through the holds: the tangent of the first pseudo-step's
     /// last evaluation (the one its commit left), once per damped sub-step.
@@ -163,6 +162,10 @@ pub enum HoldTangent {
     /// stiffness as at its last tangent in this sub-step
     /// ([`dem::tangent::stiffness_key`]) reuses that tangent: only the
     /// contact geometry, which a hold barely moves, is left as it was.
+    /// The default since session 19: on Case I, 24 % less CPU on a held
+    /// step with the same iterations, and over heterogeneity seeds 1-4 to
+    /// 2.2 % 8 % fewer iterations (`docs/newton_study.md` section 19).
+    #[default]
     OnChange,
 }
 

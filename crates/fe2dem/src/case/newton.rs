@@ -112,10 +112,10 @@ pub struct NewtonTable {
     pub hold_stall: f64,
     /// `hold_tangent`: how often a damped hold recomputes the relaxed or
     /// blend tangent: "evaluation" (as `tangent_every` says), "pseudo_step"
-    /// (once per pseudo-step; default), "on_change" (once per pseudo-step
-    /// where a contact's stiffness changed since the cell's last tangent in
-    /// the sub-step, else that one) or "kept" (the one the first
-    /// pseudo-step ended with, through all the holds).
+    /// (once per pseudo-step), "on_change" (once per pseudo-step where a
+    /// contact's stiffness changed since the cell's last tangent in the
+    /// sub-step, else that one; default since session 19) or "kept" (the
+    /// one the first pseudo-step ended with, through all the holds).
     pub hold_tangent: HoldTangentKind,
     /// `hold_start`: the first pseudo-step of the holds: "undamped_any"
     /// (the undamped attempt's last iterate, committed as it is whenever its
@@ -244,7 +244,7 @@ impl Default for NewtonTable {
             hold_iterations: fem::Holds::default().iterations,
             hold_after: fem::Holds::default().after,
             hold_stall: fem::Holds::default().stall,
-            hold_tangent: HoldTangentKind::PseudoStep,
+            hold_tangent: HoldTangentKind::OnChange,
             hold_start: HoldStartKind::UndampedAny,
             secant_floor: 0.05,
             secant_base: SecantBase::Affine,
