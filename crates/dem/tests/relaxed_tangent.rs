@@ -463,7 +463,13 @@ fn stiffness_key_follows_each_contacts_rule() {
     let mut broken = bonded.clone();
     let p = broken.pairs.active().next().unwrap();
     broken.pairs.state[p] = PairState::Frictional;
-    assert_eq!(key(&broken, SlidingRule::Free), key(&bonded, SlidingRule::Free));
+    assert_eq!(
+        key(&broken, SlidingRule::Free),
+        key(&bonded, SlidingRule::Free)
+    );
     broken.pairs.state[p] = PairState::Open;
-    assert_ne!(key(&broken, SlidingRule::Free), key(&bonded, SlidingRule::Free));
+    assert_ne!(
+        key(&broken, SlidingRule::Free),
+        key(&bonded, SlidingRule::Free)
+    );
 }

@@ -422,7 +422,11 @@ fn an_undamped_any_start_keeps_a_drifted_iterate_and_the_holds_still_balance() {
     let rows = &first.iterations;
     assert!(rows.last().unwrap().force_ratio > rows[0].force_ratio);
     assert_eq!(mat.min_steps[0], 0);
-    assert!(mat.min_steps[1..].iter().all(|&n| n == 37), "{:?}", mat.min_steps);
+    assert!(
+        mat.min_steps[1..].iter().all(|&n| n == 37),
+        "{:?}",
+        mat.min_steps
+    );
     assert!(rep.accepted_force_ratio() < 1e-3);
     // Every hold's last iterate below the one before it: the holds contract
     // from the first on.
@@ -444,7 +448,11 @@ fn a_stalled_undamped_iteration_is_handed_to_the_holds_at_once() {
     // of the 5; they balance as without the stall test.
     let (mut solver, mut mat, load) = stalling(0.48, 0.5, HoldStart::UndampedAny, 0.9, 5);
     let rep = solver.step(&load, &mut mat).unwrap();
-    let r: Vec<f64> = rep.holds[0].iterations.iter().map(|r| r.force_ratio).collect();
+    let r: Vec<f64> = rep.holds[0]
+        .iterations
+        .iter()
+        .map(|r| r.force_ratio)
+        .collect();
     assert_eq!(rep.holds[0].iterations.len(), 3, "{r:?}");
     assert!(rep.accepted_force_ratio() < 1e-3);
     // The 4× stiff tangent contracts by ≈ 0.78 per iteration, under 0.9:
