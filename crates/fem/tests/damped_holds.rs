@@ -347,6 +347,15 @@ fn stalling(
     (Solver::new(mesh, s).unwrap(), mat, load)
 }
 
+/// The undamped attempt asked for no least step count and every later
+/// attempt (all holds: no damped first step) for the holds' 37; the step
+/// balanced.
+fn holds_only_after_the_undamped_attempt(rep: &StepReport, min_steps: &[u64]) {
+    assert_eq!(min_steps[0], 0);
+    assert!(min_steps[1..].iter().all(|&n| n == 37), "{min_steps:?}");
+    assert!(rep.accepted_force_ratio() < 1e-3);
+}
+
 #[test]
 fn an_undamped_start_commits_the_last_iterate_as_the_first_pseudo_step() {
     // A tangent 4× too stiff: each undamped correction leaves 3/4 of the
@@ -365,15 +374,8 @@ fn an_undamped_start_commits_the_last_iterate_as_the_first_pseudo_step() {
         let c = w[1].force_ratio / w[0].force_ratio;
         assert!((c - 0.75).abs() < 0.05, "contraction {c}");
     }
-    // Holds only after it: the undamped attempt asked for no least step
-    // count, every later attempt for the holds' 37; no damped first step.
-    assert_eq!(mat.min_steps[0], 0);
-    assert!(
-        mat.min_steps[1..].iter().all(|&n| n == 37),
-        "{:?}",
-        mat.min_steps
-    );
-    assert!(rep.accepted_force_ratio() < 1e-3);
+    // Holds only after it.
+    holds_only_after_the_undamped_attempt(&rep, &mat.min_steps);
     // The holds then start where the committed iterate left the residual:
     // the first hold's first iterate is below it (one damped correction).
     let left = first.iterations.last().unwrap().force_ratio;
@@ -421,13 +423,7 @@ fn an_undamped_any_start_keeps_a_drifted_iterate_and_the_holds_still_balance() {
     let first = &rep.holds[0];
     let rows = &first.iterations;
     assert!(rows.last().unwrap().force_ratio > rows[0].force_ratio);
-    assert_eq!(mat.min_steps[0], 0);
-    assert!(
-        mat.min_steps[1..].iter().all(|&n| n == 37),
-        "{:?}",
-        mat.min_steps
-    );
-    assert!(rep.accepted_force_ratio() < 1e-3);
+    holds_only_after_the_undamped_attempt(&rep, &mat.min_steps);
     // Every hold's last iterate below the one before it: the holds contract
     // from the first on.
     let ends: Vec<f64> = rep
