@@ -112,9 +112,10 @@ pub fn contact_stiffness(rve: &Rve, p: usize, rule: SlidingRule) -> ContactStiff
 /// The stiffness rule of every contact of `rve` as the relaxed tangent
 /// takes it, written to `key` (cleared first): the disk count, then per
 /// active pair that carries stiffness its disks and the exact k_n, k_t or
-/// slope it enters with. Two
-/// states of one cell with equal keys have the same K_ff up to the contact
-/// geometry (branch vectors and normals), which a hold barely moves.
+/// slope it enters with, these triples in ascending order. Two states of
+/// one cell with equal keys have the same K_ff up to the contact geometry
+/// (branch vectors and normals), which a hold barely moves;
+/// [`stiffness_change`] measures how far two keys differ.
 pub fn stiffness_key(rve: &Rve, rule: SlidingRule, key: &mut Vec<u64>) {
     key.clear();
     key.push(rve.len() as u64);
@@ -129,6 +130,38 @@ pub fn stiffness_key(rve: &Rve, rule: SlidingRule, key: &mut Vec<u64>) {
         };
         key.extend_from_slice(&[ij, a, b]);
     }
+    let (triples, _) = key[1..].as_chunks_mut::<3>();
+    triples.sort_unstable();
+}
+
+/// The share of contacts whose stiffness differs between two keys of
+/// [`stiffness_key`]: |A △ B| / (|A| + |B|) over their (pair, stiffness)
+/// triples, so a contact that changed its rule counts 1/N, one that closed
+/// or opened 1/(2N). 0 for equal keys, 1 for keys of different disk counts
+/// (or no contacts in either).
+pub fn stiffness_change(a: &[u64], b: &[u64]) -> f64 {
+    if a.first() != b.first() || a.is_empty() {
+        return 1.0;
+    }
+    let (ta, _) = a[1..].as_chunks::<3>();
+    let (tb, _) = b[1..].as_chunks::<3>();
+    if ta.is_empty() && tb.is_empty() {
+        return 0.0;
+    }
+    let (mut x, mut y, mut common) = (0, 0, 0usize);
+    while x < ta.len() && y < tb.len() {
+        match ta[x].cmp(&tb[y]) {
+            std::cmp::Ordering::Less => x += 1,
+            std::cmp::Ordering::Greater => y += 1,
+            std::cmp::Ordering::Equal => {
+                common += 1;
+                x += 1;
+                y += 1;
+            }
+        }
+    }
+    let total = ta.len() + tb.len();
+    (total - 2 * common) as f64 / total as f64
 }
 
 impl ContactStiffness {
@@ -170,9 +203,9 @@ pub enum TangentError {
     Factorisation(String),
 }
 
-/// Sparsity of K_ff for one set of force-carrying contacts: 3 dofs per disk,
-/// a 3×3 block per disk pair in contact (open pairs are left out: they would
-/// only add fill-in).
+/// Sparsity of K_ff for one set of disk pairs: 3 dofs per disk, a 3×3
+/// block per pair (the active pairs it was made for; open pairs are left
+/// out: they would only add fill-in).
 ///
 /// For the symmetric rules (Cholesky) the disks are renumbered once, by an
 /// approximate-minimum-degree order of the disk graph (n nodes, where the
@@ -181,9 +214,14 @@ pub enum TangentError {
 /// its own and no permutation of the values at each numeric call. The LU of
 /// the Coulomb slider keeps the full pattern in the disks' own numbering and
 /// faer's ordering.
+///
+/// A pattern serves any state whose force-carrying contacts it holds: a
+/// pair it holds that carries nothing now is a block of zeros (exact: the
+/// factorisation only sees more explicit zeros). See [`TangentCache`] for
+/// when it is grown and when it must match the cell exactly.
 #[derive(Debug)]
 struct Pattern {
-    /// The active contacts it was made for (disk indices), to tell when it is stale.
+    /// The pairs it was made for (disk indices), in the order given.
     key_i: Vec<u32>,
     key_j: Vec<u32>,
     n_disks: usize,
@@ -192,14 +230,15 @@ struct Pattern {
     slot: Vec<u32>,
     /// Lower triangle only (Cholesky), or the full pattern (LU).
     lower: bool,
-    /// Per active contact: rank of j among i's neighbours in i's columns and
-    /// of i among j's ([`UPPER`] where the lower layout stores that block in
-    /// the other disk's columns).
-    rank_ij: Vec<u32>,
-    rank_ji: Vec<u32>,
-    /// Per disk: rank of itself among its neighbours (full layout).
-    rank_self: Vec<u32>,
+    /// Per disk d, `nbr_slot[nbr_start[d]..nbr_start[d + 1]]`: the slots of
+    /// the disks whose blocks sit in d's columns, ascending (the later ones
+    /// only in the lower layout; all of them, d included, in the full one).
+    /// A block's rank is its position there.
+    nbr_start: Vec<u32>,
+    nbr_slot: Vec<u32>,
     factor: Factor,
+    /// Workspace of one numeric factorisation and a 3-column solve.
+    req: faer::dyn_stack::StackReq,
 }
 
 /// A contact block that the lower layout does not store (its transpose is).
@@ -212,10 +251,11 @@ enum Factor {
 }
 
 impl Pattern {
-    fn matches(&self, rve: &Rve, symmetric: bool) -> bool {
+    /// Whether it was made for exactly the active pairs of `rve`, in their
+    /// order (what a pattern made afresh for `rve` would be).
+    fn is_exact_for(&self, rve: &Rve, symmetric: bool) -> bool {
         let pr = &rve.pairs;
-        self.n_disks == rve.len()
-            && matches!(self.factor, Factor::Llt(_)) == symmetric
+        self.serves_shape(rve, symmetric)
             && pr.active().count() == self.key_i.len()
             && pr
                 .active()
@@ -223,11 +263,18 @@ impl Pattern {
                 .all(|(p, (&i, &j))| pr.i[p] == i && pr.j[p] == j)
     }
 
-    fn new(rve: &Rve, symmetric: bool) -> Result<Self, TangentError> {
-        let n = rve.len();
-        let pr = &rve.pairs;
-        let key_i: Vec<u32> = pr.active().map(|p| pr.i[p]).collect();
-        let key_j: Vec<u32> = pr.active().map(|p| pr.j[p]).collect();
+    /// The same disks and the same factorisation kind.
+    fn serves_shape(&self, rve: &Rve, symmetric: bool) -> bool {
+        self.n_disks == rve.len() && matches!(self.factor, Factor::Llt(_)) == symmetric
+    }
+
+    /// A pattern for the pairs `(key_i[k], key_j[k])` of an `n`-disk cell.
+    fn new(
+        n: usize,
+        key_i: Vec<u32>,
+        key_j: Vec<u32>,
+        symmetric: bool,
+    ) -> Result<Self, TangentError> {
         // The disk graph, each list sorted and holding the disk itself.
         let mut lists: Vec<Vec<u32>> = (0..n as u32).map(|d| vec![d]).collect();
         for (&i, &j) in key_i.iter().zip(&key_j) {
@@ -243,46 +290,22 @@ impl Pattern {
         } else {
             (0..n as u32).collect()
         };
-        // Per disk, the neighbours whose blocks sit in its columns, in the
-        // order of their slots: all of them with the disk itself (full), or
+        // Per disk, the slots of the neighbours whose blocks sit in its
+        // columns, ascending: all of them with the disk itself (full), or
         // the later ones only (lower).
-        let cols: Vec<Vec<u32>> = lists
-            .iter()
-            .enumerate()
-            .map(|(d, l)| {
-                let mut c: Vec<u32> = if symmetric {
-                    l.iter()
-                        .copied()
-                        .filter(|&b| slot[b as usize] > slot[d])
-                        .collect()
-                } else {
-                    l.clone()
-                };
-                c.sort_unstable_by_key(|&b| slot[b as usize]);
-                c
-            })
-            .collect();
-        let rank = |a: u32, b: u32| -> u32 {
-            cols[a as usize]
-                .iter()
-                .position(|&x| x == b)
-                .map_or(UPPER, |k| k as u32)
-        };
-        let rank_ij = key_i
-            .iter()
-            .zip(&key_j)
-            .map(|(&i, &j)| rank(i, j))
-            .collect();
-        let rank_ji = key_i
-            .iter()
-            .zip(&key_j)
-            .map(|(&i, &j)| rank(j, i))
-            .collect();
-        let rank_self = if symmetric {
-            Vec::new()
-        } else {
-            (0..n as u32).map(|d| rank(d, d)).collect()
-        };
+        let mut nbr_start = Vec::with_capacity(n + 1);
+        let mut nbr_slot = Vec::new();
+        nbr_start.push(0u32);
+        for (d, l) in lists.iter().enumerate() {
+            let from = nbr_slot.len();
+            nbr_slot.extend(
+                l.iter()
+                    .map(|&b| slot[b as usize])
+                    .filter(|&s| !symmetric || s > slot[d]),
+            );
+            nbr_slot[from..].sort_unstable();
+            nbr_start.push(nbr_slot.len() as u32);
+        }
         let mut by_slot = vec![0usize; n];
         for (d, &s) in slot.iter().enumerate() {
             by_slot[s as usize] = d;
@@ -291,42 +314,47 @@ impl Pattern {
         let mut row_idx = Vec::new();
         col_ptr.push(0);
         for &d in &by_slot {
+            let cols = &nbr_slot[nbr_start[d] as usize..nbr_start[d + 1] as usize];
             for c in 0..3 {
                 if symmetric {
                     let s = 3 * slot[d] as usize;
                     row_idx.extend((c..3).map(|r| s + r));
                 }
-                for &b in &cols[d] {
-                    let s = 3 * slot[b as usize] as usize;
+                for &b in cols {
+                    let s = 3 * b as usize;
                     row_idx.extend((0..3).map(|r| s + r));
                 }
                 col_ptr.push(row_idx.len());
             }
         }
         let symbolic = SymbolicSparseColMat::new_checked(3 * n, 3 * n, col_ptr, None, row_idx);
-        let factor = if symmetric {
-            Factor::Llt(
-                factorize_symbolic_cholesky(
-                    // Without an ordering faer reads the pattern as the
-                    // upper triangle: hand it the transpose of the lower one.
-                    transpose(&symbolic).as_ref(),
-                    Side::Upper,
-                    SymmetricOrdering::Identity,
-                    CholeskySymbolicParams {
-                        // Measured (callgrind, reference cell): 5.9 M
-                        // instructions per numeric factorisation supernodal,
-                        // 11 M simplicial (faer's automatic choice here).
-                        supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
-                        ..Default::default()
-                    },
-                )
-                .map_err(|e| TangentError::Factorisation(format!("symbolic Cholesky: {e:?}")))?,
+        let (factor, req) = if symmetric {
+            let sym = factorize_symbolic_cholesky(
+                // Without an ordering faer reads the pattern as the
+                // upper triangle: hand it the transpose of the lower one.
+                transpose(&symbolic).as_ref(),
+                Side::Upper,
+                SymmetricOrdering::Identity,
+                CholeskySymbolicParams {
+                    // Measured (callgrind, reference cell): 5.9 M
+                    // instructions per numeric factorisation supernodal,
+                    // 11 M simplicial (faer's automatic choice here).
+                    supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
+                    ..Default::default()
+                },
             )
+            .map_err(|e| TangentError::Factorisation(format!("symbolic Cholesky: {e:?}")))?;
+            let req = sym
+                .factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default())
+                .or(sym.solve_in_place_scratch::<f64>(3, Par::Seq));
+            (Factor::Llt(sym), req)
         } else {
-            Factor::Lu(
-                factorize_symbolic_lu(symbolic.as_ref(), Default::default())
-                    .map_err(|e| TangentError::Factorisation(format!("symbolic LU: {e:?}")))?,
-            )
+            let sym = factorize_symbolic_lu(symbolic.as_ref(), Default::default())
+                .map_err(|e| TangentError::Factorisation(format!("symbolic LU: {e:?}")))?;
+            let req = sym
+                .factorize_numeric_lu_scratch::<f64>(Par::Seq, Default::default())
+                .or(sym.solve_in_place_scratch::<f64>(3, Par::Seq));
+            (Factor::Lu(sym), req)
         };
         Ok(Self {
             key_i,
@@ -335,10 +363,10 @@ impl Pattern {
             symbolic,
             slot,
             lower: symmetric,
-            rank_ij,
-            rank_ji,
-            rank_self,
+            nbr_start,
+            nbr_slot,
             factor,
+            req,
         })
     }
 
@@ -346,6 +374,19 @@ impl Pattern {
     #[inline]
     fn dof(&self, d: usize) -> usize {
         3 * self.slot[d] as usize
+    }
+
+    /// Rank of row disk `rd`'s block in column disk `cd`'s columns:
+    /// [`UPPER`] where the lower layout stores the transposed block, None
+    /// where the pattern lacks the pair.
+    #[inline]
+    fn rank(&self, cd: usize, rd: usize) -> Option<u32> {
+        let s = self.slot[rd];
+        if self.lower && s < self.slot[cd] {
+            return Some(UPPER);
+        }
+        let cols = &self.nbr_slot[self.nbr_start[cd] as usize..self.nbr_start[cd + 1] as usize];
+        cols.binary_search(&s).ok().map(|k| k as u32)
     }
 
     /// Where a contact block sits (row disk `rd`, column disk `cd`, `rank`
@@ -362,7 +403,7 @@ impl Pattern {
                 // Column c holds rows c..3 of the block first.
                 ([cp[d0], cp[d0 + 1] - 1, cp[d0 + 2] - 2], true)
             } else {
-                let o = 3 * self.rank_self[cd] as usize;
+                let o = 3 * self.rank(cd, cd).expect("a disk's own block is stored") as usize;
                 ([cp[d0] + o, cp[d0 + 1] + o, cp[d0 + 2] + o], false)
             })
         } else if rank == UPPER {
@@ -429,18 +470,136 @@ fn disk_order(lists: &[Vec<u32>]) -> Result<Vec<u32>, TangentError> {
     Ok(inv.iter().map(|&s| s as u32).collect())
 }
 
-/// Cached symbolic analysis of one cell's K_ff (keep one per cell: the
-/// analysis is reused while that cell's pair list is unchanged).
+/// Cached symbolic analysis of one cell's K_ff (keep one per cell).
+///
+/// The pattern is reused while it holds every force-carrying contact of the
+/// cell: contacts that open leave zero blocks behind, and a contact that
+/// closes grows the pattern to the union of the two (remade from the cell's
+/// active pairs alone once it holds more than [`PATTERN_SLACK`] times as
+/// many). A pattern's ordering, and so the last bits of D, depend on the
+/// pairs it was made for; [`TangentCache::start_afresh`] makes the next
+/// tangent use a pattern made for exactly the cell's active pairs, so that
+/// from there on the bits depend on the cell's states alone (the
+/// multiscale material calls it at the start of every sub-step, where a
+/// resumed run starts with an empty cache).
 #[derive(Debug, Default)]
 pub struct TangentCache {
     pattern: Option<Pattern>,
+    /// The pattern may hold pairs beyond the cell's active ones.
+    grow: bool,
+    built: u64,
 }
+
+/// A grown pattern is remade from the cell's active pairs alone once it
+/// holds more than this many times as many pairs (each stale pair is a
+/// zero block that only costs fill-in).
+pub const PATTERN_SLACK: f64 = 1.25;
 
 impl TangentCache {
     /// An empty cache.
     pub fn new() -> Self {
         Self::default()
     }
+
+    /// The next tangent takes a pattern made for exactly the cell's active
+    /// pairs (the one held, if it is that, or a new one).
+    pub fn start_afresh(&mut self) {
+        self.grow = false;
+    }
+
+    /// Patterns (symbolic analyses) made so far.
+    pub fn patterns_built(&self) -> u64 {
+        self.built
+    }
+}
+
+/// A force-carrying contact placed in the pattern: its pair, stiffness
+/// rule, and the ranks of its two off-diagonal blocks ([`Pattern::rank`]:
+/// j's in i's columns, i's in j's).
+#[derive(Clone, Copy, Debug)]
+struct Placed {
+    p: usize,
+    stiffness: ContactStiffness,
+    rank_ij: u32,
+    rank_ji: u32,
+}
+
+/// Places every force-carrying contact of `rve` in `pat` (into `placed`,
+/// cleared first); false at the first one it lacks.
+fn place(rve: &Rve, rule: SlidingRule, pat: &Pattern, placed: &mut Vec<Placed>) -> bool {
+    placed.clear();
+    for p in rve.pairs.active() {
+        let stiffness = contact_stiffness(rve, p, rule);
+        if stiffness == ContactStiffness::None {
+            continue;
+        }
+        let (i, j) = (rve.pairs.i[p] as usize, rve.pairs.j[p] as usize);
+        let (Some(rank_ij), Some(rank_ji)) = (pat.rank(i, j), pat.rank(j, i)) else {
+            return false;
+        };
+        placed.push(Placed {
+            p,
+            stiffness,
+            rank_ij,
+            rank_ji,
+        });
+    }
+    true
+}
+
+/// The pattern for `rve`: the cache's, where it serves, else a new one
+/// (the union with the old one where the cache may grow).
+fn pattern_for<'c>(
+    rve: &Rve,
+    rule: SlidingRule,
+    symmetric: bool,
+    cache: &'c mut TangentCache,
+    placed: &mut Vec<Placed>,
+) -> Result<&'c Pattern, TangentError> {
+    let old = cache
+        .pattern
+        .take()
+        .filter(|p| p.serves_shape(rve, symmetric));
+    let serves = old.as_ref().is_some_and(|p| {
+        (cache.grow || p.is_exact_for(rve, symmetric)) && place(rve, rule, p, placed)
+    });
+    let pat = if serves {
+        old.expect("it serves")
+    } else {
+        let pr = &rve.pairs;
+        let active = pr.active().count();
+        let (mut key_i, mut key_j): (Vec<u32>, Vec<u32>) = match old {
+            Some(o) if cache.grow && (o.key_i.len() as f64) <= PATTERN_SLACK * active as f64 => {
+                let missing: Vec<usize> = pr
+                    .active()
+                    .filter(|&p| {
+                        let (i, j) = (pr.i[p] as usize, pr.j[p] as usize);
+                        o.rank(i, j).is_none() || o.rank(j, i).is_none()
+                    })
+                    .collect();
+                let (mut ki, mut kj) = (o.key_i, o.key_j);
+                ki.extend(missing.iter().map(|&p| pr.i[p]));
+                kj.extend(missing.iter().map(|&p| pr.j[p]));
+                (ki, kj)
+            }
+            _ => (
+                pr.active().map(|p| pr.i[p]).collect(),
+                pr.active().map(|p| pr.j[p]).collect(),
+            ),
+        };
+        key_i.shrink_to_fit();
+        key_j.shrink_to_fit();
+        let pat = Pattern::new(rve.len(), key_i, key_j, symmetric)?;
+        cache.built += 1;
+        if !place(rve, rule, &pat, placed) {
+            return Err(TangentError::Factorisation(
+                "a contact missing from the pattern made for it".into(),
+            ));
+        }
+        pat
+    };
+    cache.grow = true;
+    Ok(cache.pattern.insert(pat))
 }
 
 /// Numeric workspace of the relaxed tangent (one per thread).
@@ -451,6 +610,10 @@ pub struct RelaxedTangent {
     numeric_lu: Option<NumericLu<usize, f64>>,
     mem: Option<(MemBuffer, usize)>,
     rhs: Vec<f64>,
+    /// The force-carrying contacts placed in the pattern.
+    placed: Vec<Placed>,
+    /// Per disk: its force-carrying contacts (to pick the pinned disk).
+    contacts_of: Vec<u32>,
     /// Per active pair: n, l, a_i, a_j, K_c (for the stress assembly).
     geo: Vec<ContactGeo>,
 }
@@ -495,14 +658,7 @@ impl RelaxedTangent {
             return Ok(Matrix4::zeros());
         }
         let symmetric = rule == SlidingRule::Free;
-        if !cache
-            .pattern
-            .as_ref()
-            .is_some_and(|p| p.matches(rve, symmetric))
-        {
-            cache.pattern = Some(Pattern::new(rve, symmetric)?);
-        }
-        let pat = cache.pattern.as_ref().expect("pattern just made");
+        let pat = pattern_for(rve, rule, symmetric, cache, &mut self.placed)?;
         let ndof = 3 * n;
         self.values.clear();
         self.values.resize(pat.symbolic.row_idx().len(), 0.0);
@@ -511,13 +667,17 @@ impl RelaxedTangent {
         self.geo.clear();
 
         // Contacts: K_ff += B_fᵀ K_c B_f, rhs = −K_fa = −B_fᵀ K_c B_a.
-        let mut contacts_of = vec![0u32; n];
+        self.contacts_of.clear();
+        self.contacts_of.resize(n, 0);
+        let contacts_of = &mut self.contacts_of;
         let (mut ksum, mut nk, mut r2sum) = (0.0, 0usize, 0.0);
-        for (q, p) in rve.pairs.active().enumerate() {
-            let rule_p = contact_stiffness(rve, p, rule);
-            if rule_p == ContactStiffness::None {
-                continue;
-            }
+        for &Placed {
+            p,
+            stiffness,
+            rank_ij,
+            rank_ji,
+        } in &self.placed
+        {
             let (l, delta) = rve.geometry(p);
             let len = (l[0] * l[0] + l[1] * l[1]).sqrt();
             let nrm = [l[0] / len, l[1] / len];
@@ -525,7 +685,7 @@ impl RelaxedTangent {
             let (i, j) = (rve.pairs.i[p] as usize, rve.pairs.j[p] as usize);
             let ai = rve.parts.radius[i] - 0.5 * delta;
             let aj = rve.parts.radius[j] - 0.5 * delta;
-            let k = rule_p.matrix(nrm);
+            let k = stiffness.matrix(nrm);
             let kbend = crate::laws::tangent_stiffness(rve, p).2;
             ksum += rve.pairs.kn[p];
             nk += 1;
@@ -548,11 +708,7 @@ impl RelaxedTangent {
             let disks = [i, j];
             for (cb, &cd) in disks.iter().enumerate() {
                 for (rb, &rd) in disks.iter().enumerate() {
-                    let rank = if cd == i {
-                        pat.rank_ij[q]
-                    } else {
-                        pat.rank_ji[q]
-                    };
+                    let rank = if cd == i { rank_ij } else { rank_ji };
                     let Some((start, tri)) = pat.block(rd, cd, rank) else {
                         continue;
                     };
@@ -615,10 +771,7 @@ impl RelaxedTangent {
         let rhs = MatMut::from_column_major_slice_mut(&mut self.rhs, ndof, 3);
         match &pat.factor {
             Factor::Llt(sym) => {
-                let req = sym
-                    .factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default())
-                    .or(sym.solve_in_place_scratch::<f64>(3, Par::Seq));
-                let mem = ensure_mem(&mut self.mem, req)?;
+                let mem = ensure_mem(&mut self.mem, pat.req)?;
                 self.l_values.resize(sym.len_val(), 0.0);
                 let llt = sym
                     .factorize_numeric_llt(
@@ -634,10 +787,7 @@ impl RelaxedTangent {
                 llt.solve_in_place_with_conj(Conj::No, rhs, Par::Seq, MemStack::new(mem));
             }
             Factor::Lu(sym) => {
-                let req = sym
-                    .factorize_numeric_lu_scratch::<f64>(Par::Seq, Default::default())
-                    .or(sym.solve_in_place_scratch::<f64>(3, Par::Seq));
-                let mem = ensure_mem(&mut self.mem, req)?;
+                let mem = ensure_mem(&mut self.mem, pat.req)?;
                 let numeric = self.numeric_lu.get_or_insert_with(NumericLu::new);
                 sym.factorize_numeric_lu(
                     numeric,

@@ -473,3 +473,89 @@ fn stiffness_key_follows_each_contacts_rule() {
         key(&bonded, SlidingRule::Free)
     );
 }
+
+/// How far two stiffness keys differ ([`dem::tangent::stiffness_change`],
+/// what `hold_tangent_tolerance` compares): none for one state, 1/N' for
+/// one contact that changed its rule and half that for one that opened
+/// (N' the contacts of the two keys together over 2), the share of the
+/// contacts that slide for a lattice whose horizontal contacts all do, and
+/// all of it for cells of different sizes.
+#[test]
+fn stiffness_change_counts_the_contacts_that_changed() {
+    use dem::tangent::{stiffness_change, stiffness_key};
+    let key = |rve: &Rve| {
+        let mut k = Vec::new();
+        stiffness_key(rve, SlidingRule::Free, &mut k);
+        k
+    };
+    let stuck = square(false);
+    let n = stuck.pairs.active().count();
+    assert_eq!(n, 2 * N * N);
+    let base = key(&stuck);
+    assert_eq!(stiffness_change(&base, &base), 0.0);
+    let mut one = stuck.clone();
+    let p = one.pairs.active().next().unwrap();
+    one.pairs.fs[p] = one.pairs.fn_[p] * one.material.tan_phi();
+    let changed = stiffness_change(&key(&one), &base);
+    assert!((changed - 1.0 / n as f64).abs() < 1e-15, "{changed}");
+    one.pairs.state[p] = PairState::Open;
+    let opened = stiffness_change(&key(&one), &base);
+    assert!(
+        (opened - 1.0 / (2 * n - 1) as f64).abs() < 1e-15,
+        "{opened}"
+    );
+    // Half the contacts are horizontal, and all of those slide.
+    let sliding = stiffness_change(&key(&horizontal_sliding(1.0)), &base);
+    assert!((sliding - 0.5).abs() < 1e-15, "{sliding}");
+    let mut other = base.clone();
+    other[0] += 1;
+    assert_eq!(stiffness_change(&other, &base), 1.0);
+}
+
+/// The relaxed tangent's pattern cache: a pattern holding a pair that
+/// carries nothing now (a contact that opened) serves as it is, with a
+/// block of zeros; a contact it lacks grows it to the union; and after
+/// `start_afresh` the next tangent has exactly the bits of a cold cache's.
+/// A grown pattern may order the disks otherwise, which moves D by
+/// round-off only (measured: 0 here, the same order); 1e-10 of |D| leaves
+/// room for another order, while one contact (of ≈ 1300) left in or out
+/// moves D by 8e-4 of |D|, checked below.
+#[test]
+fn a_grown_pattern_gives_the_same_tangent() {
+    let bonded = load_reference();
+    let mut opened = bonded.clone();
+    let p = opened.pairs.active().nth(17).unwrap();
+    opened.pairs.state[p] = PairState::Open;
+    let cold = |rve: &Rve| relaxed(rve, SlidingRule::Free);
+    let (d_bonded, d_opened) = (cold(&bonded), cold(&opened));
+    let one_contact = (d_bonded - d_opened).norm() / d_bonded.norm();
+    eprintln!("one contact moves D by {one_contact:.2e} of |D|");
+    assert!(one_contact > 1e-6, "{one_contact}");
+
+    let mut ws = RelaxedTangent::new();
+    let mut cache = TangentCache::new();
+    let mut d =
+        |rve: &Rve, cache: &mut TangentCache| ws.compute(rve, SlidingRule::Free, cache).unwrap();
+    assert_eq!(d(&opened, &mut cache), d_opened);
+    assert_eq!(cache.patterns_built(), 1);
+    // The closed contact is missing: the pattern grows to the union.
+    let grown = d(&bonded, &mut cache);
+    assert_eq!(cache.patterns_built(), 2);
+    let gap = (grown - d_bonded).norm() / d_bonded.norm();
+    eprintln!("grown pattern against a cold one: {gap:.2e} of |D|");
+    assert!(gap < 1e-10, "{gap}");
+    // The union serves the opened state too, the contact a zero block.
+    let again = d(&opened, &mut cache);
+    assert_eq!(cache.patterns_built(), 2);
+    let gap = (again - d_opened).norm() / d_opened.norm();
+    assert!(gap < 1e-10, "{gap}");
+    // Afresh: the union is not the opened state's own pattern, so a new one
+    // is made, and D is a cold cache's to the bit; a pattern that is
+    // exactly the cell's is kept.
+    cache.start_afresh();
+    assert_eq!(d(&opened, &mut cache), d_opened);
+    assert_eq!(cache.patterns_built(), 3);
+    cache.start_afresh();
+    assert_eq!(d(&opened, &mut cache), d_opened);
+    assert_eq!(cache.patterns_built(), 3);
+}

@@ -869,6 +869,16 @@ fn hold_keys_out_of_range_are_refused_naming_the_key_and_line() {
         ("hold_stall_neg", "hold_stall = -0.1", "newton.hold_stall"),
         ("hold_stall_nan", "hold_stall = nan", "newton.hold_stall"),
         (
+            "hold_tangent_tolerance",
+            "hold_tangent_tolerance = 1.0",
+            "newton.hold_tangent_tolerance",
+        ),
+        (
+            "hold_tangent_tolerance_neg",
+            "hold_tangent_tolerance = -0.01",
+            "newton.hold_tangent_tolerance",
+        ),
+        (
             "hold_start",
             "hold_start = \"undamped_all\"",
             "newton.hold_start",

@@ -136,6 +136,12 @@ pub struct CellOptions {
     /// (an attempt with `min_steps > 0`, [`fem::BatchMaterial::begin_attempt`]).
     #[serde(default)]
     pub hold_tangent: HoldTangent,
+    /// With [`HoldTangent::OnChange`]: the share of a cell's contacts whose
+    /// stiffness may have changed since its last tangent
+    /// ([`dem::tangent::stiffness_change`]) before a hold recomputes it, in
+    /// [0, 1); 0 (the default) reuses it only where none has.
+    #[serde(default)]
+    pub hold_tangent_tolerance: f64,
 }
 
 /// The relaxed (or blend) tangent within the damped holds
@@ -182,6 +188,14 @@ impl CellOptions {
                 Err((
                     "fd_perturbation",
                     format!("must be in (1e-6, 1], found {perturbation}"),
+                ))
+            }
+            _ if !(self.hold_tangent_tolerance.is_finite()
+                && (0.0..1.0).contains(&self.hold_tangent_tolerance)) =>
+            {
+                Err((
+                    "hold_tangent_tolerance",
+                    format!("must be in [0, 1), found {}", self.hold_tangent_tolerance),
                 ))
             }
             _ => self.settle.validate(),

@@ -162,6 +162,7 @@ fn relaxed_or_affine(
 fn relaxed_on_change(
     cell: &Rve,
     sliding: SlidingRule,
+    tolerance: f64,
     point: &mut PointScratch,
     fallback: &mut bool,
 ) -> Matrix4<f64> {
@@ -170,7 +171,8 @@ fn relaxed_on_change(
     }
     dem::tangent::stiffness_key(cell, sliding, &mut point.key);
     if let Some(d) = point.last
-        && point.key == point.last_key
+        && (point.key == point.last_key
+            || dem::tangent::stiffness_change(&point.key, &point.last_key) <= tolerance)
     {
         point.reused = true;
         return d;
@@ -395,6 +397,9 @@ pub struct DemMaterial {
     eval_seconds: f64,
     /// Hold tangents reused (`HoldTangent::OnChange`); not part of the state.
     tangents_reused: u64,
+    /// Relaxed-tangent patterns (symbolic analyses) made by the points'
+    /// caches; not part of the state.
+    patterns_built: u64,
     /// Cells evaluated so far, counted as they finish (for a live progress
     /// display from another thread; not part of the state).
     progress: std::sync::Arc<std::sync::atomic::AtomicU64>,
@@ -435,6 +440,7 @@ impl DemMaterial {
             points: (0..n).map(|_| PointScratch::default()).collect(),
             eval_seconds: 0.0,
             tangents_reused: 0,
+            patterns_built: 0,
             progress: Default::default(),
         }
     }
@@ -454,6 +460,7 @@ impl DemMaterial {
         for p in &mut self.points {
             p.reset(false);
             p.last = None;
+            p.cache.start_afresh();
         }
     }
 
@@ -618,11 +625,17 @@ impl BatchMaterial for DemMaterial {
         // Where the DEM work goes (undamped iterations, pseudo-steps,
         // holds): read beside the solver's iteration lines at -vv.
         tracing::debug!(
-            "    cell evaluation: {steps} DEM steps, at most {} per cell, least {} (hold); {} tangents reused",
+            "    cell evaluation: {steps} DEM steps, at most {} per cell, least {} (hold); {} tangents reused; {} patterns built",
             self.trial_steps.iter().max().copied().unwrap_or(0),
             self.points.first().map_or(0, |p| p.min_steps),
-            self.points.iter().filter(|p| p.reused).count()
+            self.points.iter().filter(|p| p.reused).count(),
+            self.points
+                .iter()
+                .map(|p| p.cache.patterns_built())
+                .sum::<u64>()
+                - self.patterns_built
         );
+        self.patterns_built = self.points.iter().map(|p| p.cache.patterns_built()).sum();
         for p in &mut self.points {
             c.tangent_fallbacks += p.fallback as u64;
             p.fallback = false;
@@ -653,6 +666,9 @@ impl BatchMaterial for DemMaterial {
             p.on_change = hold && rule == HoldTangent::OnChange;
             if !hold {
                 p.last = None;
+                // A sub-step's tangents depend on its cells alone (and a
+                // resumed run, whose caches start empty, repeats them).
+                p.cache.start_afresh();
             }
         }
     }
@@ -738,7 +754,13 @@ fn evaluate_point(
         } => match (point.fd, (per_iteration && !point.once) || zero) {
             (Some(d), false) => d,
             _ => {
-                let d = relaxed_on_change(trial, sliding, point, &mut fallback);
+                let d = relaxed_on_change(
+                    trial,
+                    sliding,
+                    options.hold_tangent_tolerance,
+                    point,
+                    &mut fallback,
+                );
                 point.fd = (!zero).then_some(d);
                 d
             }
@@ -750,7 +772,13 @@ fn evaluate_point(
         } => match (point.fd, (per_iteration && !point.once) || zero) {
             (Some(d), false) => d,
             _ => {
-                let r = relaxed_on_change(trial, sliding, point, &mut fallback);
+                let r = relaxed_on_change(
+                    trial,
+                    sliding,
+                    options.hold_tangent_tolerance,
+                    point,
+                    &mut fallback,
+                );
                 let d = r * (1.0 - weight) + homogenize::tangent(trial) * weight;
                 point.fd = (!zero).then_some(d);
                 d

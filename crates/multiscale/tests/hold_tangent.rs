@@ -130,3 +130,51 @@ fn on_change_reuses_the_last_hold_tangent_while_the_contacts_keep_their_rules() 
     assert_eq!(o2, o1);
     assert_eq!(n, 1);
 }
+
+/// `hold_tangent_tolerance`: a hold that moves the cell by 2e-4 (enough
+/// for a few contacts to change their rule, which the key sees) recomputes
+/// its tangent with the tolerance at 0 or at 1e-6 (below one contact's
+/// share), and takes the last one over with a tolerance of 0.05.
+#[test]
+fn a_tolerance_lets_a_hold_reuse_the_tangent_across_a_few_changed_contacts() {
+    let run = |tolerance| {
+        let mut mat = material(HoldTangent::OnChange);
+        mat.set_options(CellOptions {
+            hold_tangent_tolerance: tolerance,
+            ..mat.options()
+        });
+        mat.begin_attempt(0);
+        tangent(&mut mat, -1.2e-3);
+        mat.commit();
+        mat.begin_attempt(2);
+        let h1 = tangent(&mut mat, -1e-6);
+        mat.commit();
+        mat.begin_attempt(2);
+        let h2 = tangent(&mut mat, -2e-4);
+        ([h1, h2], mat.tangents_reused())
+    };
+    let ([h1, h2], n) = run(0.0);
+    assert_ne!(h2, h1);
+    assert_eq!(n, 0);
+    assert_eq!(run(1e-6), ([h1, h2], 0));
+    let ([t1, t2], n) = run(0.05);
+    assert_eq!(t1, h1);
+    assert_eq!(t2, t1);
+    assert_eq!(n, 1);
+}
+
+/// A tolerance outside [0, 1) is refused, naming the field.
+#[test]
+fn a_hold_tangent_tolerance_outside_its_range_is_refused() {
+    for bad in [-0.1, 1.0, f64::NAN] {
+        let options = CellOptions {
+            hold_tangent_tolerance: bad,
+            ..CellOptions::default()
+        };
+        assert_eq!(
+            options.validate().map_err(|(k, _)| k),
+            Err("hold_tangent_tolerance"),
+            "{bad}"
+        );
+    }
+}

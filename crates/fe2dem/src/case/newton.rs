@@ -117,6 +117,12 @@ pub struct NewtonTable {
     /// sub-step, else that one; default since session 19) or "kept" (the
     /// one the first pseudo-step ended with, through all the holds).
     pub hold_tangent: HoldTangentKind,
+    /// `hold_tangent_tolerance`: with "on_change", the share of a cell's
+    /// contacts whose stiffness may have changed since its last tangent
+    /// before a hold recomputes it (a contact that changed its rule counts
+    /// 1/N, one that opened or closed 1/(2N)), in [0, 1); 0 (default): only
+    /// where none has.
+    pub hold_tangent_tolerance: f64,
     /// `hold_start`: the first pseudo-step of the holds: "undamped_any"
     /// (the undamped attempt's last iterate, committed as it is whenever its
     /// force ratio is finite, the first hold after it at η₀; default since
@@ -245,6 +251,7 @@ impl Default for NewtonTable {
             hold_after: fem::Holds::default().after,
             hold_stall: fem::Holds::default().stall,
             hold_tangent: HoldTangentKind::OnChange,
+            hold_tangent_tolerance: 0.0,
             hold_start: HoldStartKind::UndampedAny,
             secant_floor: 0.05,
             secant_base: SecantBase::Affine,
@@ -496,6 +503,7 @@ impl NewtonTable {
                 HoldTangentKind::Kept => multiscale::HoldTangent::Kept,
                 HoldTangentKind::OnChange => multiscale::HoldTangent::OnChange,
             },
+            hold_tangent_tolerance: n.hold_tangent_tolerance,
         }
     }
 }
