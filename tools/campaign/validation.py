@@ -415,7 +415,8 @@ def single_cell_cstar():
 
 
 def rerun_in_session_19():
-    """The kept cases whose case.toml names session 18's hold settings."""
+    """The kept cases whose case.toml names session 18's hold settings (run
+    in sessions 19 and 20 with the session-18 defaults' binary)."""
     names = []
     for case in CASES:
         f = os.path.join(KEEP, case, "case.toml")
@@ -549,7 +550,7 @@ def main():
            "  below says why not the calibrated ones). Newton: the shipped defaults",
            "  (`docs/model.md`), every step tested on the force residual ‖R‖/‖f‖ ≤ 1e-2,",
            "  nothing accepted out of balance. Each kept `case.toml` names the",
-           "  settings its run used. Cases " + rerun_in_session_19() + " were rerun in session 19",
+           "  settings its run used. Cases " + rerun_in_session_19() + " were rerun in sessions 19–20",
            "  with session 18's defaults (`hold_tangent = \"pseudo_step\"`,",
            "  `hold_start = \"undamped\"`); the others were",
            "  made before session 14, with the holds' tangent at every evaluation",
