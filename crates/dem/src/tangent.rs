@@ -488,6 +488,7 @@ pub struct TangentCache {
     /// The pattern may hold pairs beyond the cell's active ones.
     grow: bool,
     built: u64,
+    computed: u64,
 }
 
 /// A grown pattern is remade from the cell's active pairs alone once it
@@ -510,6 +511,11 @@ impl TangentCache {
     /// Patterns (symbolic analyses) made so far.
     pub fn patterns_built(&self) -> u64 {
         self.built
+    }
+
+    /// Tangents computed with this cache so far (factorisations tried).
+    pub fn tangents_computed(&self) -> u64 {
+        self.computed
     }
 }
 
@@ -658,6 +664,7 @@ impl RelaxedTangent {
             return Ok(Matrix4::zeros());
         }
         let symmetric = rule == SlidingRule::Free;
+        cache.computed += 1;
         let pat = pattern_for(rve, rule, symmetric, cache, &mut self.placed)?;
         let ndof = 3 * n;
         self.values.clear();

@@ -124,7 +124,7 @@ impl Settle {
 }
 
 /// Settings of the cells' evaluation.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CellOptions {
     /// The tangent returned with the stress.
     pub tangent: CellTangent,
@@ -139,9 +139,33 @@ pub struct CellOptions {
     /// With [`HoldTangent::OnChange`]: the share of a cell's contacts whose
     /// stiffness may have changed since its last tangent
     /// ([`dem::tangent::stiffness_change`]) before a hold recomputes it, in
-    /// [0, 1); 0 (the default) reuses it only where none has.
-    #[serde(default)]
+    /// [0, 1); 0 reuses it only where none has. Default
+    /// [`HOLD_TANGENT_TOLERANCE`].
+    #[serde(default = "default_hold_tangent_tolerance")]
     pub hold_tangent_tolerance: f64,
+}
+
+/// The default `hold_tangent_tolerance` (since session 20): on Case I to
+/// 2.2 % over heterogeneity seeds 1–4, the same iterations as 0 (+0.2 %)
+/// for 11 % less CPU (`docs/newton_study.md` section 20).
+pub const HOLD_TANGENT_TOLERANCE: f64 = 0.01;
+
+fn default_hold_tangent_tolerance() -> f64 {
+    HOLD_TANGENT_TOLERANCE
+}
+
+/// The defaults of every field ([`HOLD_TANGENT_TOLERANCE`] for the one
+/// whose type has none).
+impl Default for CellOptions {
+    fn default() -> Self {
+        Self {
+            tangent: CellTangent::default(),
+            steps: StepRule::default(),
+            settle: Settle::default(),
+            hold_tangent: HoldTangent::default(),
+            hold_tangent_tolerance: HOLD_TANGENT_TOLERANCE,
+        }
+    }
 }
 
 /// The relaxed (or blend) tangent within the damped holds

@@ -28,6 +28,6 @@ pub use error::MultiscaleError;
 pub use heterogeneity::{CorrelatedField, GaussianField, Heterogeneity, WeakPoints};
 pub use lattice_cell::{LatticeCell, lattice_cell};
 pub use material::{
-    CellOptions, CellTangent, DebondTotals, DemMaterial, DemState, GaussPointOutput, HoldTangent,
-    Settle, StepRule, WorkCounters,
+    CellOptions, CellTangent, DebondTotals, DemMaterial, DemState, GaussPointOutput,
+    HOLD_TANGENT_TOLERANCE, HoldTangent, Settle, StepRule, WorkCounters,
 };

@@ -50,7 +50,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 pub use crate::cell_options::{
-    CellOptions, CellTangent, HoldTangent, SETTLE_CHUNK, Settle, StepRule,
+    CellOptions, CellTangent, HOLD_TANGENT_TOLERANCE, HoldTangent, SETTLE_CHUNK, Settle, StepRule,
 };
 
 thread_local! {
@@ -397,8 +397,9 @@ pub struct DemMaterial {
     eval_seconds: f64,
     /// Hold tangents reused (`HoldTangent::OnChange`); not part of the state.
     tangents_reused: u64,
-    /// Relaxed-tangent patterns (symbolic analyses) made by the points'
-    /// caches; not part of the state.
+    /// Relaxed tangents computed, and their patterns (symbolic analyses)
+    /// made, by the points' caches so far; not part of the state.
+    tangents_computed: u64,
     patterns_built: u64,
     /// Cells evaluated so far, counted as they finish (for a live progress
     /// display from another thread; not part of the state).
@@ -440,6 +441,7 @@ impl DemMaterial {
             points: (0..n).map(|_| PointScratch::default()).collect(),
             eval_seconds: 0.0,
             tangents_reused: 0,
+            tangents_computed: 0,
             patterns_built: 0,
             progress: Default::default(),
         }
@@ -624,18 +626,21 @@ impl BatchMaterial for DemMaterial {
         c.dem_steps += steps;
         // Where the DEM work goes (undamped iterations, pseudo-steps,
         // holds): read beside the solver's iteration lines at -vv.
+        let (computed, built) = self.points.iter().fold((0, 0), |(c, b), p| {
+            (
+                c + p.cache.tangents_computed(),
+                b + p.cache.patterns_built(),
+            )
+        });
         tracing::debug!(
-            "    cell evaluation: {steps} DEM steps, at most {} per cell, least {} (hold); {} tangents reused; {} patterns built",
+            "    cell evaluation: {steps} DEM steps, at most {} per cell, least {} (hold); {} tangents reused; {} computed, {} patterns built",
             self.trial_steps.iter().max().copied().unwrap_or(0),
             self.points.first().map_or(0, |p| p.min_steps),
             self.points.iter().filter(|p| p.reused).count(),
-            self.points
-                .iter()
-                .map(|p| p.cache.patterns_built())
-                .sum::<u64>()
-                - self.patterns_built
+            computed - self.tangents_computed,
+            built - self.patterns_built
         );
-        self.patterns_built = self.points.iter().map(|p| p.cache.patterns_built()).sum();
+        (self.tangents_computed, self.patterns_built) = (computed, built);
         for p in &mut self.points {
             c.tangent_fallbacks += p.fallback as u64;
             p.fallback = false;

@@ -120,8 +120,8 @@ pub struct NewtonTable {
     /// `hold_tangent_tolerance`: with "on_change", the share of a cell's
     /// contacts whose stiffness may have changed since its last tangent
     /// before a hold recomputes it (a contact that changed its rule counts
-    /// 1/N, one that opened or closed 1/(2N)), in [0, 1); 0 (default): only
-    /// where none has.
+    /// 1/N, one that opened or closed 1/(2N)), in [0, 1); 0: only where
+    /// none has. Default 0.01 (since session 20).
     pub hold_tangent_tolerance: f64,
     /// `hold_start`: the first pseudo-step of the holds: "undamped_any"
     /// (the undamped attempt's last iterate, committed as it is whenever its
@@ -251,7 +251,7 @@ impl Default for NewtonTable {
             hold_after: fem::Holds::default().after,
             hold_stall: fem::Holds::default().stall,
             hold_tangent: HoldTangentKind::OnChange,
-            hold_tangent_tolerance: 0.0,
+            hold_tangent_tolerance: multiscale::HOLD_TANGENT_TOLERANCE,
             hold_start: HoldStartKind::UndampedAny,
             secant_floor: 0.05,
             secant_base: SecantBase::Affine,
