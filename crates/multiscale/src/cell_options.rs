@@ -190,8 +190,10 @@ pub enum HoldTangent {
     Kept,
     /// As `PseudoStep`, but a cell whose contacts all enter with the same
     /// stiffness as at its last tangent in this sub-step
-    /// ([`dem::tangent::stiffness_key`]) reuses that tangent: only the
-    /// contact geometry, which a hold barely moves, is left as it was.
+    /// ([`dem::tangent::stiffness_key`]), or all but a share
+    /// [`CellOptions::hold_tangent_tolerance`] of them, reuses that
+    /// tangent: only the contact geometry, which a hold barely moves, and
+    /// those few contacts are left as they were.
     /// The default since session 19: on Case I, 24 % less CPU on a held
     /// step with the same iterations, and over heterogeneity seeds 1-4 to
     /// 2.2 % 8 % fewer iterations (`docs/newton_study.md` section 19).
