@@ -143,6 +143,13 @@ pub struct CellOptions {
     /// [`HOLD_TANGENT_TOLERANCE`].
     #[serde(default = "default_hold_tangent_tolerance")]
     pub hold_tangent_tolerance: f64,
+    /// Outside the holds too, a relaxed or blend tangent computed at every
+    /// evaluation (`per_iteration`) is reused by the attempt's later
+    /// iterations where at most `hold_tangent_tolerance` of the cell's
+    /// contact stiffnesses changed since (the first evaluation of each
+    /// attempt computes its own). Default off.
+    #[serde(default)]
+    pub tangent_on_change: bool,
 }
 
 /// The default `hold_tangent_tolerance` (since session 20): on Case I to
@@ -164,6 +171,7 @@ impl Default for CellOptions {
             settle: Settle::default(),
             hold_tangent: HoldTangent::default(),
             hold_tangent_tolerance: HOLD_TANGENT_TOLERANCE,
+            tangent_on_change: false,
         }
     }
 }

@@ -668,7 +668,11 @@ impl BatchMaterial for DemMaterial {
             p.reset(hold && rule == HoldTangent::Kept);
             p.min_steps = min_steps;
             p.once = hold && rule != HoldTangent::Evaluation;
-            p.on_change = hold && rule == HoldTangent::OnChange;
+            p.on_change = if hold {
+                rule == HoldTangent::OnChange
+            } else {
+                self.options.tangent_on_change
+            };
             if !hold {
                 p.last = None;
                 // A sub-step's tangents depend on its cells alone (and a

@@ -178,3 +178,34 @@ fn a_hold_tangent_tolerance_outside_its_range_is_refused() {
         );
     }
 }
+
+/// `tangent_on_change` (`tangent_every = "on_change"`): an undamped
+/// attempt's later iteration at a nearby iterate (no contact changes its
+/// rule) reuses the attempt's first tangent, and counts it; without it the
+/// tangent is recomputed (the geometry moved, so the bits differ); and the
+/// next attempt's first evaluation computes its own either way.
+#[test]
+fn tangent_on_change_reuses_an_undamped_iterations_tangent_where_no_contact_changed() {
+    let run = |on_change| {
+        let mut mat = material(HoldTangent::OnChange);
+        mat.set_options(CellOptions {
+            tangent_on_change: on_change,
+            ..mat.options()
+        });
+        mat.begin_attempt(0);
+        let a1 = tangent(&mut mat, -1e-3);
+        let a2 = tangent(&mut mat, -1e-3 - 1e-9);
+        mat.commit();
+        mat.begin_attempt(0);
+        let b1 = tangent(&mut mat, -1e-3);
+        ([a1, a2, b1], mat.tangents_reused())
+    };
+    let ([a1, a2, b1], n) = run(false);
+    assert_ne!(a2, a1);
+    assert_eq!(n, 0);
+    let ([o1, o2, ob], n) = run(true);
+    assert_eq!(o1, a1);
+    assert_eq!(o2, o1);
+    assert_eq!(ob, b1);
+    assert_eq!(n, 1);
+}

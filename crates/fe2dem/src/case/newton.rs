@@ -65,7 +65,10 @@ pub struct NewtonTable {
     /// recomputed at every evaluation; default: past the peak it leaves 4
     /// demo steps above 1e-2 against 9 for "attempt") or "attempt" (the
     /// tangent of the first iteration of a sub-step is reused by its later
-    /// iterations: cheaper per iteration).
+    /// iterations: cheaper per iteration) or "on_change" (as "iteration",
+    /// but a cell whose contacts changed by at most `hold_tangent_tolerance`
+    /// since its last tangent of the sub-step keeps that one; relaxed and
+    /// blend tangents only).
     pub tangent_every: FdEvery,
     /// `step_rule`: DEM steps per cell evaluation: "per_iteration"
     /// (n = max(⌊steps_per_strain·max|∇Δu|⌋, 2) from every iterate) or
@@ -213,6 +216,11 @@ pub enum FdEvery {
     Attempt,
     /// At every evaluation.
     Iteration,
+    /// At every evaluation, except where at most `hold_tangent_tolerance`
+    /// of the cell's contact stiffnesses changed since its last tangent of
+    /// the sub-step, which is then reused (relaxed and blend tangents).
+    #[serde(rename = "on_change")]
+    OnChange,
 }
 
 /// DEM step count rule.
@@ -357,6 +365,15 @@ impl NewtonTable {
                 format!("must be in [0, 1] (0: off), found {}", n.hold_stall),
             ));
         }
+        if n.tangent_every == FdEvery::OnChange && n.tangent == TangentKind::Fd {
+            return Err(key_err(
+                text,
+                source,
+                "newton",
+                "tangent_every",
+                "\"on_change\" needs a relaxed or blend tangent (tangent = \"fd\" has no contact rules to compare)".to_string(),
+            ));
+        }
         if let Err((key, reason)) = self.cell_options().validate() {
             return Err(key_err(text, source, "newton", key, reason));
         }
@@ -473,20 +490,20 @@ impl NewtonTable {
                 TangentKind::Secant if n.secant_base == SecantBase::Affine => CellTangent::Affine,
                 TangentKind::Secant => CellTangent::Relaxed {
                     sliding,
-                    per_iteration: n.tangent_every == FdEvery::Iteration,
+                    per_iteration: n.tangent_every != FdEvery::Attempt,
                 },
                 TangentKind::Relaxed => CellTangent::Relaxed {
                     sliding,
-                    per_iteration: n.tangent_every == FdEvery::Iteration,
+                    per_iteration: n.tangent_every != FdEvery::Attempt,
                 },
                 TangentKind::Blend => CellTangent::Blend {
                     sliding,
                     weight: n.blend_weight,
-                    per_iteration: n.tangent_every == FdEvery::Iteration,
+                    per_iteration: n.tangent_every != FdEvery::Attempt,
                 },
                 TangentKind::Fd => CellTangent::FiniteDifference {
                     perturbation: n.fd_perturbation,
-                    per_iteration: n.tangent_every == FdEvery::Iteration,
+                    per_iteration: n.tangent_every != FdEvery::Attempt,
                 },
             },
             steps: match n.step_rule {
@@ -504,6 +521,7 @@ impl NewtonTable {
                 HoldTangentKind::OnChange => multiscale::HoldTangent::OnChange,
             },
             hold_tangent_tolerance: n.hold_tangent_tolerance,
+            tangent_on_change: n.tangent_every == FdEvery::OnChange,
         }
     }
 }
