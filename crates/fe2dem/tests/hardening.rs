@@ -874,11 +874,6 @@ fn hold_keys_out_of_range_are_refused_naming_the_key_and_line() {
             "newton.hold_tangent_tolerance",
         ),
         (
-            "tangent_every_on_change_fd",
-            "tangent_every = \"on_change\"\ntangent = \"fd\"",
-            "newton.tangent_every",
-        ),
-        (
             "hold_tangent_tolerance_neg",
             "hold_tangent_tolerance = -0.01",
             "newton.hold_tangent_tolerance",

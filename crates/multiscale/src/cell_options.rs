@@ -147,8 +147,10 @@ pub struct CellOptions {
     /// evaluation (`per_iteration`) is reused by the attempt's later
     /// iterations where at most `hold_tangent_tolerance` of the cell's
     /// contact stiffnesses changed since (the first evaluation of each
-    /// attempt computes its own). Default off.
-    #[serde(default)]
+    /// attempt computes its own). On by default since session 20: on Case
+    /// I to 2.2 % over heterogeneity seeds 1–4, fewer iterations and a
+    /// third less CPU (`docs/newton_study.md` section 20).
+    #[serde(default = "default_true")]
     pub tangent_on_change: bool,
 }
 
@@ -161,8 +163,12 @@ fn default_hold_tangent_tolerance() -> f64 {
     HOLD_TANGENT_TOLERANCE
 }
 
-/// The defaults of every field ([`HOLD_TANGENT_TOLERANCE`] for the one
-/// whose type has none).
+fn default_true() -> bool {
+    true
+}
+
+/// The defaults of every field (and [`HOLD_TANGENT_TOLERANCE`],
+/// `tangent_on_change` on).
 impl Default for CellOptions {
     fn default() -> Self {
         Self {
@@ -171,7 +177,7 @@ impl Default for CellOptions {
             settle: Settle::default(),
             hold_tangent: HoldTangent::default(),
             hold_tangent_tolerance: HOLD_TANGENT_TOLERANCE,
-            tangent_on_change: false,
+            tangent_on_change: true,
         }
     }
 }

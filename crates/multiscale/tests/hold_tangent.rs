@@ -23,6 +23,10 @@ fn material(hold_tangent: HoldTangent) -> DemMaterial {
             per_iteration: true,
         },
         hold_tangent,
+        // Undamped attempts recompute at every evaluation, as the tests
+        // below compare against (the on-change rule outside the holds has
+        // its own test).
+        tangent_on_change: false,
         ..CellOptions::default()
     });
     mat

@@ -62,13 +62,14 @@ pub struct NewtonTable {
     /// Gauss point's max|∇Δu_ij|, in (1e-6, 1] (default 0.1).
     pub fd_perturbation: f64,
     /// `tangent_every`: "iteration" (the relaxed, blend or FD tangent is
-    /// recomputed at every evaluation; default: past the peak it leaves 4
-    /// demo steps above 1e-2 against 9 for "attempt") or "attempt" (the
-    /// tangent of the first iteration of a sub-step is reused by its later
-    /// iterations: cheaper per iteration) or "on_change" (as "iteration",
-    /// but a cell whose contacts changed by at most `hold_tangent_tolerance`
-    /// since its last tangent of the sub-step keeps that one; relaxed and
-    /// blend tangents only).
+    /// recomputed at every evaluation; the default of sessions 9-19: past
+    /// the peak it leaves 4 demo steps above 1e-2 against 9 for "attempt"),
+    /// "attempt" (the tangent of the first iteration of a sub-step is
+    /// reused by its later iterations: cheaper per iteration) or
+    /// "on_change" (as "iteration", but a cell whose contacts changed by at
+    /// most `hold_tangent_tolerance` since its last tangent of the sub-step
+    /// keeps that one; the default since session 20; with tangent = "fd",
+    /// which has no contact rules to compare, it is "iteration").
     pub tangent_every: FdEvery,
     /// `step_rule`: DEM steps per cell evaluation: "per_iteration"
     /// (n = max(⌊steps_per_strain·max|∇Δu|⌋, 2) from every iterate) or
@@ -218,7 +219,8 @@ pub enum FdEvery {
     Iteration,
     /// At every evaluation, except where at most `hold_tangent_tolerance`
     /// of the cell's contact stiffnesses changed since its last tangent of
-    /// the sub-step, which is then reused (relaxed and blend tangents).
+    /// the sub-step, which is then reused (relaxed and blend tangents; the
+    /// FD tangent is recomputed at every evaluation).
     #[serde(rename = "on_change")]
     OnChange,
 }
@@ -247,7 +249,7 @@ impl Default for NewtonTable {
             sliding: SlidingKind::Free,
             blend_weight: 0.15,
             fd_perturbation: 0.1,
-            tangent_every: FdEvery::Iteration,
+            tangent_every: FdEvery::OnChange,
             step_rule: StepRuleKind::PerAttempt,
             settle_ratio: 0.0,
             settle_max_steps: 5000,
@@ -363,15 +365,6 @@ impl NewtonTable {
                 "newton",
                 "hold_stall",
                 format!("must be in [0, 1] (0: off), found {}", n.hold_stall),
-            ));
-        }
-        if n.tangent_every == FdEvery::OnChange && n.tangent == TangentKind::Fd {
-            return Err(key_err(
-                text,
-                source,
-                "newton",
-                "tangent_every",
-                "\"on_change\" needs a relaxed or blend tangent (tangent = \"fd\" has no contact rules to compare)".to_string(),
             ));
         }
         if let Err((key, reason)) = self.cell_options().validate() {
