@@ -10,9 +10,28 @@ use crate::material::Material;
 use crate::particles::Particles;
 use nalgebra::{Matrix2, Vector2};
 use serde::{Deserialize, Serialize};
+use std::cell::RefCell;
 
 /// Most neighbour bins along one axis of the cell.
 pub const MAX_BINS_PER_AXIS: usize = 2048;
+
+/// The working arrays of [`Verlet::build`], kept per thread between builds.
+#[derive(Default)]
+struct BuildScratch {
+    wrap: Vec<[i32; 2]>,
+    s: Vec<[f64; 2]>,
+    old: Vec<(u64, usize, u32, u32, [i32; 2])>,
+    start: Vec<usize>,
+    fill: Vec<usize>,
+    members: Vec<u32>,
+    cand: Vec<(u64, u32, u32, [i32; 2])>,
+    /// The pair arrays before the build (swapped in and out).
+    prev: Pairs,
+}
+
+thread_local! {
+    static BUILD_SCRATCH: RefCell<BuildScratch> = RefCell::default();
+}
 
 /// Verlet-list bookkeeping: where the disks and the cell were at the last build.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -104,6 +123,10 @@ impl Verlet {
     /// Wrap disks into the cell, rebuild the candidate list and carry the
     /// state of every existing contact over (a bonded pair stretched beyond
     /// the cut-off stays listed).
+    ///
+    /// The working arrays (and the previous pair arrays) live in a
+    /// per-thread scratch, so that a build allocates nothing once the
+    /// thread has built a list as large; the result does not depend on it.
     pub fn build(
         &mut self,
         cell: &PeriodicCell,
@@ -111,11 +134,34 @@ impl Verlet {
         pairs: &mut Pairs,
         material: &Material,
     ) {
+        BUILD_SCRATCH.with_borrow_mut(|sc| self.build_in(sc, cell, parts, pairs, material));
+    }
+
+    fn build_in(
+        &mut self,
+        sc: &mut BuildScratch,
+        cell: &PeriodicCell,
+        parts: &mut Particles,
+        pairs: &mut Pairs,
+        material: &Material,
+    ) {
         let n = parts.len();
         let hinv = cell.h_inv();
+        let BuildScratch {
+            wrap,
+            s,
+            old,
+            start,
+            fill,
+            members,
+            cand,
+            prev,
+        } = sc;
         // 1. Wrap into [0,1)² in reduced coordinates, fixing the images of existing pairs.
-        let mut wrap = vec![[0i32; 2]; n];
-        let mut s = vec![[0.0f64; 2]; n];
+        wrap.clear();
+        wrap.resize(n, [0i32; 2]);
+        s.clear();
+        s.resize(n, [0.0f64; 2]);
         for i in 0..n {
             let x = Vector2::new(parts.pos[i][0], parts.pos[i][1]);
             let mut si = hinv * x;
@@ -129,7 +175,7 @@ impl Verlet {
             s[i] = [si[0].clamp(0.0, 1.0 - 1e-15), si[1].clamp(0.0, 1.0 - 1e-15)];
         }
         // Existing contacts, re-imaged and re-keyed.
-        let mut old: Vec<(u64, usize, u32, u32, [i32; 2])> = Vec::new();
+        old.clear();
         for p in pairs.active() {
             let (i, j) = (pairs.i[p], pairs.j[p]);
             let (mi, mj) = (wrap[i as usize], wrap[j as usize]);
@@ -155,16 +201,18 @@ impl Verlet {
                 ((si[1] * nb[1] as f64) as usize).min(nb[1] - 1),
             )
         };
-        let mut start = vec![0usize; nbins + 1];
-        for si in &s {
+        start.clear();
+        start.resize(nbins + 1, 0usize);
+        for si in s.iter() {
             let (bx, by) = bin_of(*si);
             start[by * nb[0] + bx + 1] += 1;
         }
         for b in 0..nbins {
             start[b + 1] += start[b];
         }
-        let mut fill = start.clone();
-        let mut members = vec![0u32; n];
+        fill.clone_from(start);
+        members.clear();
+        members.resize(n, 0u32);
         for (i, si) in s.iter().enumerate() {
             let (bx, by) = bin_of(*si);
             let b = by * nb[0] + bx;
@@ -173,7 +221,8 @@ impl Verlet {
         }
 
         // 3. Candidate pairs within r_i + r_j + skin, canonical, as keys.
-        let mut cand: Vec<(u64, u32, u32, [i32; 2])> = Vec::with_capacity(4 * n);
+        cand.clear();
+        cand.reserve(4 * n);
         for (i, si) in s.iter().enumerate() {
             let (bx, by) = bin_of(*si);
             let xi = parts.pos[i];
@@ -216,7 +265,9 @@ impl Verlet {
         cand.dedup_by_key(|c| c.0);
 
         // 4. Merge candidates with the existing contacts.
-        let prev = std::mem::take(pairs);
+        std::mem::swap(pairs, prev);
+        pairs.clear();
+        let prev = &*prev;
         let stiffness_of = |a: u32, b: u32| {
             pair_stiffness(material, parts.radius[a as usize], parts.radius[b as usize])
         };
@@ -234,7 +285,7 @@ impl Verlet {
             max_cut = max_cut.max(parts.radius[a as usize] + parts.radius[b as usize] + self.skin);
             let p = pairs.len() - 1;
             if take_old {
-                pairs.copy_state_from(p, &prev, old[oi].1);
+                pairs.copy_state_from(p, prev, old[oi].1);
                 if ci < cand.len() && cand[ci].0 == old[oi].0 {
                     ci += 1;
                 }

@@ -63,6 +63,33 @@ fn identical_runs_give_identical_bits() {
     assert_same_bits(&a, &b, "two runs");
 }
 
+/// The neighbour-list builds keep their working arrays per thread: a run on
+/// a thread whose arrays a different cell left behind (more pairs, and a
+/// damaged one with other contacts) gives the bits of a run on a fresh one.
+#[test]
+fn a_build_does_not_depend_on_what_the_thread_built_before() {
+    let run = || {
+        let mut rve = compressing_reference();
+        Stepper::new().run(&mut rve, 3000);
+        rve
+    };
+    let fresh = std::thread::spawn(run).join().expect("fresh thread");
+    let dirty = std::thread::spawn(move || {
+        let mut other = damaged_state();
+        other.cell.vel_grad = Matrix2::new(0.5, 0.0, 0.0, -1.0);
+        let before = other.verlet.builds;
+        Stepper::new().run(&mut other, 2000);
+        assert!(
+            other.verlet.builds > before,
+            "the other cell rebuilt its list"
+        );
+        run()
+    })
+    .join()
+    .expect("thread with used scratch");
+    assert_same_bits(&fresh, &dirty, "fresh against used build scratch");
+}
+
 #[test]
 fn snapshot_restore_continues_bit_for_bit() {
     let mut rve = compressing_reference();
