@@ -425,6 +425,17 @@ def rerun_in_session_19():
     return ", ".join(names) if names else "(none)"
 
 
+def rerun_in_session_21():
+    """The kept cases run with session 20's defaults (session 21):
+    `tangent_every = "on_change"` in their case.toml."""
+    names = []
+    for case in CASES + ["hydrostatic", "case_I_28x28"]:
+        f = os.path.join(KEEP, case, "case.toml")
+        if os.path.isfile(f) and 'tangent_every = "on_change"' in open(f).read():
+            names.append(case[5:] if case.startswith("case_") else case)
+    return ", ".join(names) if names else "(none)"
+
+
 def which_cells():
     """The single-cell drained biaxial tests of both cell sets
     (tools/campaign/cells_biaxial.py) beside Table 3's C*, and the calibrated
@@ -552,10 +563,12 @@ def main():
            "  nothing accepted out of balance. Each kept `case.toml` names the",
            "  settings its run used. Cases " + rerun_in_session_19() + " were rerun in sessions 19–20",
            "  with session 18's defaults (`hold_tangent = \"pseudo_step\"`,",
-           "  `hold_start = \"undamped\"`); the others were",
+           "  `hold_start = \"undamped\"`); " + rerun_in_session_21() + " in session 21 with session 20's",
+           "  (`tangent_every` and `hold_tangent` \"on_change\", `hold_tangent_tolerance = 0.01`,",
+           "  `hold_start = \"undamped_any\"`); the others were",
            "  made before session 14, with the holds' tangent at every evaluation",
            "  (`hold_tangent = \"evaluation\"`, `hold_start = \"damped\"`). The",
-           "  defaults have moved on since (`docs/newton_study.md` sections 17–19);",
+           "  defaults have moved on since (`docs/newton_study.md` sections 17–20);",
            "  they change the cost and the path past a peak, not the force test.",
            "  A case run only part of the way (a first",
            "  pass to the paper's strains of interest) says so in its line \"to ε1 = …\".",
