@@ -337,6 +337,7 @@ def case_section(case, data, out):
     for key, label in (("band_i_tilt_deg", "band I tilt"), ("band_ii_tilt_deg", "band II tilt")):
         if p.get(key) is not None:
             t = None
+            other_sign = ""
             inclined_family = abs(p[key]) > 15
             if js.get("bands"):
                 # The strongest detected band of the same sign (bands I and
@@ -347,6 +348,13 @@ def case_section(case, data, out):
                 same = [b for b in js["bands"] if (b["tilt_deg"] >= 0) == (p[key] >= 0)
                         and (not inclined_family or inclined(b))]
                 near = ""
+                # A near-horizontal band of Table 3 with none of its sign
+                # here: the strongest near-horizontal band of the other sign
+                # is the same band tilted the other way, and is judged.
+                other_sign = ""
+                if not same and not inclined_family:
+                    same = [b for b in js["bands"] if not inclined(b)]
+                    other_sign = "yes" if same else ""
                 if same:
                     best = max(same, key=lambda b: b["strength"])
                     t = best["tilt_deg"]
@@ -357,8 +365,10 @@ def case_section(case, data, out):
                         near = (f"; nearest the paper's: {n['tilt_deg']:.0f}° at {pct(n['eps1'])}"
                                 f" ({n['field']}, strength {n['strength']:.2f})")
             kind = "inclined band" if inclined_family else "band"
+            which = ("the strongest near-horizontal band: none has the paper's sign"
+                     if other_sign else f"the strongest {kind} of that sign")
             out.append(f"| {label} (Table 3) | {p[key]:.0f}° | "
-                       f"{'–' if t is None else f'{t:.0f}° at {at} (the strongest {kind} of that sign{near})'} | "
+                       f"{'–' if t is None else f'{t:.0f}° at {at} ({which}{near})'} | "
                        f"{verdict_angle(p[key], t)} |")
     fields = js.get("band_fields") or ["eps_q", "eps_v"]
     out.append(f"| fields searched for bands | ε_v, ε_q, θ̄ | {', '.join(fields)} | – |")
