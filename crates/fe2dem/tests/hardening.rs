@@ -782,6 +782,47 @@ fn full_disk_says_what_was_kept_and_how_to_resume() {
     assert!(o.status.success(), "{}", stderr(&o));
 }
 
+/// The checkpoint of a step is written while the next step runs. One that
+/// fails there is found when the next checkpoint is due: the run stops
+/// naming the step the failed one held and the one kept, and the resume
+/// from that one gives the uninterrupted run's `global.csv`.
+#[test]
+#[cfg(target_os = "linux")]
+fn a_checkpoint_failing_behind_the_next_step_names_its_step_and_the_kept_one() {
+    let d = tmpdir("full_behind");
+    let case = case_in(&d, &[("axial_strain = 2e-3", "axial_strain = 4e-3")], "");
+    let whole = d.join("whole");
+    let (o, _) = fe2dem_run(&case, &whole, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = d.join("o");
+    let (o, _) = fe2dem_run(&case, &out, &["--stop-after", "1"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let tmp = out.join("checkpoint.bin.tmp");
+    std::os::unix::fs::symlink("/dev/full", &tmp).unwrap();
+    let (o, _) = fe2dem_run(&case, &out, &["--resume"]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    for n in [
+        "load step 2: writing the outputs failed (the disk is full)",
+        "after load step 1 (the last complete checkpoint)",
+    ] {
+        assert!(err.contains(n), "`{n}` not in {err}");
+    }
+    // It stopped when step 3's checkpoint was due, before step 4 ran.
+    let g = std::fs::read_to_string(out.join("global.csv")).unwrap();
+    assert_eq!(g.lines().count(), 4, "{g}");
+    assert!(
+        std::fs::symlink_metadata(&tmp).is_err(),
+        "the .tmp was left"
+    );
+    let (o, _) = fe2dem_run(&case, &out, &["--resume"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read_to_string(out.join("global.csv")).unwrap(),
+        std::fs::read_to_string(whole.join("global.csv")).unwrap()
+    );
+}
+
 // ---- Item 8: resuming an edited case -----------------------------------
 
 /// "Resume from the checkpoint after fixing the case" could not be

@@ -137,8 +137,25 @@ impl From<StepRowV3> for StepRow {
     }
 }
 
-/// Writes the checkpoint of `run` (the case, both states, the rows and the
-/// history and VTU series so far).
+/// The checkpoint of `run` (the case, both states, the rows and the history
+/// and VTU series so far), copied out of the run.
+fn checkpoint_of<M: Cells>(
+    case: &Case,
+    run: &BiaxialRun<M>,
+    histories: &[Vec<String>],
+    pvd: &[(f64, String)],
+) -> Checkpoint {
+    Checkpoint {
+        case_toml: case.to_toml(),
+        fem: run.solver.state.clone(),
+        dem: run.material.state().into_owned(),
+        rows: run.rows.clone(),
+        histories: histories.to_vec(),
+        pvd: pvd.to_vec(),
+    }
+}
+
+/// Writes the checkpoint of `run` now.
 pub(crate) fn write_checkpoint<M: Cells>(
     path: &Path,
     case: &Case,
@@ -146,15 +163,63 @@ pub(crate) fn write_checkpoint<M: Cells>(
     histories: &[Vec<String>],
     pvd: &[(f64, String)],
 ) -> anyhow::Result<()> {
-    let ck = Checkpoint {
-        case_toml: case.to_toml(),
-        fem: run.solver.state.clone(),
-        dem: run.material.state().into_owned(),
-        rows: run.rows.clone(),
-        histories: histories.to_vec(),
-        pvd: pvd.to_vec(),
-    };
-    save_checkpoint(path, &ck)
+    save_checkpoint(path, &checkpoint_of(case, run, histories, pvd))
+}
+
+/// A checkpoint being encoded, compressed and written (with its fsync) on a
+/// thread of its own while the next load step runs: a Case I checkpoint is
+/// ~130 MB of postcard, which took 1–2 s of every step's wall time when it
+/// was written in line. The state is copied out first, so the thread shares
+/// nothing with the run and the file's bytes are those an in-line write
+/// gives. The file is complete only once [`PendingCheckpoint::wait`] says
+/// so; until then `checkpoint.bin` is the one before (the write goes to a
+/// `.tmp` and is renamed).
+pub(crate) struct PendingCheckpoint {
+    step: usize,
+    handle: std::thread::JoinHandle<anyhow::Result<()>>,
+}
+
+/// Starts writing the checkpoint of `run` after load step `step`. Where no
+/// thread can be started it is written before this returns.
+pub(crate) fn spawn_checkpoint<M: Cells>(
+    path: &Path,
+    step: usize,
+    case: &Case,
+    run: &BiaxialRun<M>,
+    histories: &[Vec<String>],
+    pvd: &[(f64, String)],
+) -> anyhow::Result<Option<PendingCheckpoint>> {
+    let ck = checkpoint_of(case, run, histories, pvd);
+    let owned = path.to_path_buf();
+    let spawned = std::thread::Builder::new()
+        .name(format!("checkpoint {step}"))
+        .spawn(move || save_checkpoint(&owned, &ck));
+    match spawned {
+        Ok(handle) => Ok(Some(PendingCheckpoint { step, handle })),
+        // The copy went with the thread that did not start: copy again.
+        Err(_) => {
+            write_checkpoint(path, case, run, histories, pvd)?;
+            Ok(None)
+        }
+    }
+}
+
+impl PendingCheckpoint {
+    /// The load step it holds.
+    pub(crate) fn step(&self) -> usize {
+        self.step
+    }
+
+    /// Waits until the file is written: its step, or why it failed.
+    pub(crate) fn wait(self) -> anyhow::Result<usize> {
+        match self.handle.join() {
+            Ok(r) => r.map(|()| self.step),
+            Err(_) => Err(anyhow::anyhow!(
+                "the thread writing the checkpoint of load step {} stopped",
+                self.step
+            )),
+        }
+    }
 }
 
 #[cfg(test)]

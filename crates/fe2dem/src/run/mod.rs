@@ -301,6 +301,7 @@ fn run_in_pool<B: Backend>(
         snap_gp: points(&case.output.snapshot_points),
         histories,
         pvd,
+        pending: None,
     };
     if files.histories.len() != files.hist_gp.len() {
         files.histories = vec![Vec::new(); files.hist_gp.len()];
@@ -344,6 +345,7 @@ fn run_in_pool<B: Backend>(
         let step = row.step;
         summary.rows.push(row);
         if !go_on && !run.finished() {
+            stepping.settle(&mut files)?;
             if stepping.last_checkpoint != Some(step) {
                 files.checkpoint(&run)?;
                 stepping.last_checkpoint = Some(step);
@@ -354,6 +356,7 @@ fn run_in_pool<B: Backend>(
             break;
         }
     }
+    stepping.settle(&mut files)?;
     let Stepping {
         mut log,
         bar,
@@ -454,6 +457,23 @@ struct Stepping<'a> {
 }
 
 impl Stepping<'_> {
+    /// Waits for the checkpoint being written, if any, and counts it as the
+    /// last complete one; a failed one ends the run with what was kept.
+    fn settle(&mut self, files: &mut StepOutputs) -> anyhow::Result<()> {
+        match files.settle() {
+            Ok(done) => {
+                self.last_checkpoint = done.or(self.last_checkpoint);
+                Ok(())
+            }
+            Err(f) => {
+                self.bar.abandon();
+                let msg = output_failure(&f.error, f.step, self.last_checkpoint, self.opts);
+                self.log.line(&msg);
+                bail!(msg);
+            }
+        }
+    }
+
     /// One load step with its outputs, timings and log lines; returns its row.
     fn load_step<M: Cells>(
         &mut self,
@@ -493,17 +513,30 @@ impl Stepping<'_> {
         files.record_histories(run, &row);
         let last = run.finished();
         let checkpoint_now = step % files.case.output.checkpoint_every == 0 || last;
-        if let Err(e) = files.write(run, step, row.eps1, last, checkpoint_now) {
+        if let Err(e) = files.write(run, step, row.eps1, last) {
+            self.settle(files)?;
             self.bar.abandon();
             let msg = output_failure(&e, step, self.last_checkpoint, self.opts);
             self.log.line(&msg);
             bail!(msg);
         }
         if checkpoint_now {
-            self.last_checkpoint = Some(step);
+            // The one before is complete before the next one starts.
+            self.settle(files)?;
+            match files.checkpoint_behind(run, step) {
+                Ok(done) => self.last_checkpoint = done.or(self.last_checkpoint),
+                Err(e) => {
+                    self.bar.abandon();
+                    let msg = output_failure(&e, step, self.last_checkpoint, self.opts);
+                    self.log.line(&msg);
+                    bail!(msg);
+                }
+            }
         }
-        // The whole step, outputs and checkpoint included, and the part of it
-        // spent in the cells (restore + DEM stepping + homogenisation).
+        // The whole step and its outputs, with any wait for the checkpoint
+        // of the step before (this step's is written behind the next one),
+        // and the part of it spent in the cells (restore + DEM stepping +
+        // homogenisation).
         let step_wall = t.elapsed().as_secs_f64();
         let cell_s = run.material.evaluation_seconds() - cell_before;
         let _ = writeln!(

@@ -4,7 +4,7 @@
 
 use super::RunOptions;
 use super::cells::Cells;
-use super::checkpoint::write_checkpoint;
+use super::checkpoint::{PendingCheckpoint, spawn_checkpoint, write_checkpoint};
 use crate::case::Case;
 use crate::output::csv::push_num;
 use crate::output::schema::{
@@ -30,6 +30,14 @@ pub(crate) struct StepOutputs<'a> {
     pub histories: Vec<Vec<String>>,
     /// (ε1, file) of the VTU series.
     pub pvd: Vec<(f64, String)>,
+    /// The checkpoint being written behind the next load step, if any.
+    pub pending: Option<PendingCheckpoint>,
+}
+
+/// A checkpoint that could not be written, with the load step it held.
+pub(crate) struct CheckpointFailed {
+    pub step: usize,
+    pub error: anyhow::Error,
 }
 
 impl StepOutputs<'_> {
@@ -49,15 +57,14 @@ impl StepOutputs<'_> {
         }
     }
 
-    /// Writes the files of load step `step` (`last`: the run's last) and,
-    /// when `checkpoint_now`, the checkpoint.
+    /// Writes the files of load step `step` (`last`: the run's last); the
+    /// checkpoint is [`Self::checkpoint_behind`]'s.
     pub(crate) fn write<M: Cells>(
         &mut self,
         run: &BiaxialRun<M>,
         step: usize,
         eps1: f64,
         last: bool,
-        checkpoint_now: bool,
     ) -> anyhow::Result<()> {
         let (out, output) = (self.out, &self.case.output);
         if step.is_multiple_of(output.every) || last {
@@ -78,14 +85,56 @@ impl StepOutputs<'_> {
         std::fs::write(out.join("global.csv"), global_csv(&run.rows))
             .context("writing global.csv")?;
         write_histories(out, &self.hist_gp, &self.histories)?;
-        if checkpoint_now {
-            self.checkpoint(run)?;
-        }
         Ok(())
     }
 
-    /// Writes the checkpoint.
-    pub(crate) fn checkpoint<M: Cells>(&self, run: &BiaxialRun<M>) -> anyhow::Result<()> {
+    /// Waits for the checkpoint being written, if any: the step it holds
+    /// once it is complete on disk.
+    pub(crate) fn settle(&mut self) -> Result<Option<usize>, CheckpointFailed> {
+        match self.pending.take() {
+            None => Ok(None),
+            Some(p) => {
+                let step = p.step();
+                p.wait()
+                    .map(Some)
+                    .map_err(|error| CheckpointFailed { step, error })
+            }
+        }
+    }
+
+    /// Starts the checkpoint of load step `step` on its own thread (the one
+    /// before it settled first, [`Self::settle`]); `Some(step)` where it
+    /// had to be written in line and is complete already.
+    pub(crate) fn checkpoint_behind<M: Cells>(
+        &mut self,
+        run: &BiaxialRun<M>,
+        step: usize,
+    ) -> anyhow::Result<Option<usize>> {
+        debug_assert!(
+            self.pending.is_none(),
+            "a checkpoint is still being written"
+        );
+        Ok(
+            match spawn_checkpoint(
+                self.ck_path,
+                step,
+                self.case,
+                run,
+                &self.histories,
+                &self.pvd,
+            )? {
+                Some(p) => {
+                    self.pending = Some(p);
+                    None
+                }
+                None => Some(step),
+            },
+        )
+    }
+
+    /// Writes the checkpoint now, after the one being written, if any.
+    pub(crate) fn checkpoint<M: Cells>(&mut self, run: &BiaxialRun<M>) -> anyhow::Result<()> {
+        self.settle().map_err(|f| f.error)?;
         write_checkpoint(self.ck_path, self.case, run, &self.histories, &self.pvd)
     }
 }
