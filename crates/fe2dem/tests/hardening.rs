@@ -746,6 +746,27 @@ fn step_numbers_agree_in_run_log() {
 
 // ---- Item 7: a full disk ------------------------------------------------
 
+/// Runs `case` into `out` for one step, puts `/dev/full` behind the
+/// checkpoint's temporary file and resumes: the resume must exit 1 naming
+/// `needles` on stderr and leave no temporary file.
+#[cfg(target_os = "linux")]
+fn resume_onto_a_full_disk(case: &Path, out: &Path, needles: &[&str]) {
+    let (o, _) = fe2dem_run(case, out, &["--stop-after", "1"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let tmp = out.join("checkpoint.bin.tmp");
+    std::os::unix::fs::symlink("/dev/full", &tmp).unwrap();
+    let (o, _) = fe2dem_run(case, out, &["--resume"]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    for n in needles {
+        assert!(err.contains(n), "`{n}` not in {err}");
+    }
+    assert!(
+        std::fs::symlink_metadata(&tmp).is_err(),
+        "the .tmp was left"
+    );
+}
+
 /// "No space left on device" gave exit 1 and nothing else. The message
 /// (terminal and run.log) now names the file, what was kept and how to
 /// resume, and the partial `.tmp` is removed. The full disk is `/dev/full`
@@ -756,27 +777,18 @@ fn full_disk_says_what_was_kept_and_how_to_resume() {
     let d = tmpdir("full");
     let case = case_in(&d, &[], "");
     let out = d.join("o");
-    let (o, _) = fe2dem_run(&case, &out, &["--stop-after", "1"]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let tmp = out.join("checkpoint.bin.tmp");
-    std::os::unix::fs::symlink("/dev/full", &tmp).unwrap();
-    let (o, _) = fe2dem_run(&case, &out, &["--resume"]);
-    let err = stderr(&o);
-    assert_eq!(o.status.code(), Some(1), "{err}");
-    for n in [
-        "checkpoint.bin.tmp",
-        "the disk is full",
-        "after load step 1",
-        "--resume",
-    ] {
-        assert!(err.contains(n), "`{n}` not in {err}");
-    }
+    resume_onto_a_full_disk(
+        &case,
+        &out,
+        &[
+            "checkpoint.bin.tmp",
+            "the disk is full",
+            "after load step 1",
+            "--resume",
+        ],
+    );
     let log = std::fs::read_to_string(out.join("run.log")).unwrap();
     assert!(log.contains("the disk is full"), "{log}");
-    assert!(
-        std::fs::symlink_metadata(&tmp).is_err(),
-        "the .tmp was left"
-    );
     // Space freed: the resume finishes the run.
     let (o, _) = fe2dem_run(&case, &out, &["--resume"]);
     assert!(o.status.success(), "{}", stderr(&o));
@@ -795,26 +807,17 @@ fn a_checkpoint_failing_behind_the_next_step_names_its_step_and_the_kept_one() {
     let (o, _) = fe2dem_run(&case, &whole, &[]);
     assert!(o.status.success(), "{}", stderr(&o));
     let out = d.join("o");
-    let (o, _) = fe2dem_run(&case, &out, &["--stop-after", "1"]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let tmp = out.join("checkpoint.bin.tmp");
-    std::os::unix::fs::symlink("/dev/full", &tmp).unwrap();
-    let (o, _) = fe2dem_run(&case, &out, &["--resume"]);
-    let err = stderr(&o);
-    assert_eq!(o.status.code(), Some(1), "{err}");
-    for n in [
-        "load step 2: writing the outputs failed (the disk is full)",
-        "after load step 1 (the last complete checkpoint)",
-    ] {
-        assert!(err.contains(n), "`{n}` not in {err}");
-    }
+    resume_onto_a_full_disk(
+        &case,
+        &out,
+        &[
+            "load step 2: writing the outputs failed (the disk is full)",
+            "after load step 1 (the last complete checkpoint)",
+        ],
+    );
     // It stopped when step 3's checkpoint was due, before step 4 ran.
     let g = std::fs::read_to_string(out.join("global.csv")).unwrap();
     assert_eq!(g.lines().count(), 4, "{g}");
-    assert!(
-        std::fs::symlink_metadata(&tmp).is_err(),
-        "the .tmp was left"
-    );
     let (o, _) = fe2dem_run(&case, &out, &["--resume"]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(
