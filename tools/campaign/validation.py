@@ -508,8 +508,44 @@ def mesh_study():
             f"| first peak | – | {pct(sa['yield_strain'])}, q = {mpa(sa['yield_q'])} | "
             f"{pct(sb['yield_strain'])}, q = {mpa(sb['yield_q'])} | – |",
             f"| clearest band width (its FWHM) | bands alike in pattern and position (Fig. 24) | {mm(wa)} | {mm(wb)} | – |",
+            f"| element size | – | {mm(h_of(a[2]))} | {mm(h_of(b[2]))} | – |",
             ""]
+    out += band_by_band(a, b, e_end)
     return out
+
+
+def h_of(toml):
+    """The element size along the specimen's height."""
+    sp = toml["specimen"]
+    return sp["height"] / sp["ny"]
+
+
+def band_by_band(a, b, e_end):
+    """The strongest band of each mesh in eps_q and in eps_v at each output
+    strain both reached past the first peak: its tilt, width and centre,
+    so that the band pattern and its width can be set side by side (a width
+    that halves with the element is mesh-dependent)."""
+    first = a[0]["stages"].get("yield_strain") or 0.0
+    best = lambda js, e, f: max((x for x in js.get("bands", [])
+                                 if abs(x["eps1"] - e) < 1e-6 and x["field"] == f),
+                                key=lambda x: x["strength"], default=None)
+    strains = sorted({round(x["eps1"], 4) for x in a[0].get("bands", []) + b[0].get("bands", [])
+                      if first - 1e-9 <= x["eps1"] <= e_end / 100 + 1e-9})
+    lines = []
+    for e in strains:
+        for f in ("eps_q", "eps_v"):
+            xa, xb = best(a[0], e, f), best(b[0], e, f)
+            if not (xa or xb):
+                continue
+            cell = lambda x: "none" if x is None else (
+                f"{x['tilt_deg']:+.0f}°, {1e3 * x['width']:.1f} mm wide, strength {x['strength']:.2f}, "
+                f"centre y = {1e3 * x['centre'][1]:.0f} mm")
+            lines.append(f"| {pct(e)} | {f} | {cell(xa)} | {cell(xb)} |")
+    if not lines:
+        return []
+    return ["The strongest band of each field at each output strain both meshes reached past the "
+            "first peak (tilt, width at half its strength, strength, centre height):", "",
+            "| ε1 | field | 14 × 14 | 28 × 28 |", "|---|---|---|---|"] + lines + [""]
 
 
 def seed_scatter():

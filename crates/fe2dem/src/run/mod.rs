@@ -500,6 +500,7 @@ impl Stepping<'_> {
                     self.opts.case_source,
                     self.opts.out.display()
                 ));
+                self.settle(files)?;
                 files.checkpoint(run)?;
                 bail!(msg);
             }
