@@ -465,13 +465,17 @@ impl Stepping<'_> {
                 self.last_checkpoint = done.or(self.last_checkpoint);
                 Ok(())
             }
-            Err(f) => {
-                self.bar.abandon();
-                let msg = output_failure(&f.error, f.step, self.last_checkpoint, self.opts);
-                self.log.line(&msg);
-                bail!(msg);
-            }
+            Err(f) => Err(self.output_failed(&f.error, f.step)),
         }
+    }
+
+    /// Writing the outputs of load step `step` failed: the message (in
+    /// run.log too) with what was kept and how to go on.
+    fn output_failed(&mut self, e: &anyhow::Error, step: usize) -> anyhow::Error {
+        self.bar.abandon();
+        let msg = output_failure(e, step, self.last_checkpoint, self.opts);
+        self.log.line(&msg);
+        anyhow::anyhow!(msg)
     }
 
     /// One load step with its outputs, timings and log lines; returns its row.
@@ -516,22 +520,14 @@ impl Stepping<'_> {
         let checkpoint_now = step % files.case.output.checkpoint_every == 0 || last;
         if let Err(e) = files.write(run, step, row.eps1, last) {
             self.settle(files)?;
-            self.bar.abandon();
-            let msg = output_failure(&e, step, self.last_checkpoint, self.opts);
-            self.log.line(&msg);
-            bail!(msg);
+            return Err(self.output_failed(&e, step));
         }
         if checkpoint_now {
             // The one before is complete before the next one starts.
             self.settle(files)?;
             match files.checkpoint_behind(run, step) {
                 Ok(done) => self.last_checkpoint = done.or(self.last_checkpoint),
-                Err(e) => {
-                    self.bar.abandon();
-                    let msg = output_failure(&e, step, self.last_checkpoint, self.opts);
-                    self.log.line(&msg);
-                    bail!(msg);
-                }
+                Err(e) => return Err(self.output_failed(&e, step)),
             }
         }
         // The whole step and its outputs, with any wait for the checkpoint
