@@ -82,4 +82,9 @@ for c in "${CASES[@]}"; do
   "$F" report "$out" $hyd > "$RUNS/$c.report.log" 2>&1 || { echo "$c: report failed"; continue; }
   keep="$KEEP/$c"
   keep_results "$out" "$keep"
+  # The mesh study's overlay (paper Fig. 23), beside the 28 x 28 results.
+  if [ "$c" = case_I_28x28 ] && [ -f "$KEEP/case_I/global.csv" ]; then
+    "$F" report --compare "$KEEP/case_I" "$out" --out "$RUNS/mesh_compare" > "$RUNS/mesh_compare.log" 2>&1 \
+      && cp "$RUNS/mesh_compare/fig23_q_N.png" "$keep/" || echo "mesh study: compare failed"
+  fi
 done

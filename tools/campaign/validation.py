@@ -511,6 +511,11 @@ def mesh_study():
             f"| element size | – | {mm(h_of(a[2]))} | {mm(h_of(b[2]))} | – |",
             ""]
     out += band_by_band(a, b, e_end)
+    # `fe2dem report --compare docs/campaign/case_I docs/campaign/case_I_28x28`
+    # (its fig23_q_N.png), kept by tools/campaign/run.sh after the 28 x 28 run.
+    if os.path.isfile(os.path.join(KEEP, "case_I_28x28", "fig23_q_N.png")):
+        out += ["![Case I, 14 × 14 and 28 × 28: q and N against ε1]"
+                "(campaign/case_I_28x28/fig23_q_N.png)", ""]
     return out
 
 
