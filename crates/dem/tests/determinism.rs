@@ -47,13 +47,17 @@ fn assert_same_bits(a: &Rve, b: &Rve, what: &str) {
     assert!(encode_pack(a) == encode_pack(b), "{what}: whole state");
 }
 
+/// The compressing reference cell after 3000 steps (its neighbour list
+/// rebuilt on the way).
+fn compressed_reference_after_3000_steps() -> Rve {
+    let mut rve = compressing_reference();
+    Stepper::new().run(&mut rve, 3000);
+    rve
+}
+
 #[test]
 fn identical_runs_give_identical_bits() {
-    let run = || {
-        let mut rve = compressing_reference();
-        Stepper::new().run(&mut rve, 3000);
-        rve
-    };
+    let run = compressed_reference_after_3000_steps;
     let (a, b) = (run(), run());
     assert_eq!(a.steps, 3000);
     assert!(
@@ -68,11 +72,7 @@ fn identical_runs_give_identical_bits() {
 /// damaged one with other contacts) gives the bits of a run on a fresh one.
 #[test]
 fn a_build_does_not_depend_on_what_the_thread_built_before() {
-    let run = || {
-        let mut rve = compressing_reference();
-        Stepper::new().run(&mut rve, 3000);
-        rve
-    };
+    let run = compressed_reference_after_3000_steps;
     let fresh = std::thread::spawn(run).join().expect("fresh thread");
     let dirty = std::thread::spawn(move || {
         let mut other = damaged_state();
